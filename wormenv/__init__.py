@@ -1,0 +1,33 @@
+"""wormenv: simulate, measure and control tangling in active filaments.
+
+Subpackages (data flows top to bottom; each imports only from the rows above it):
+
+- :mod:`wormenv.params`     physical parameters and the paper's presets (mm, g, s)
+- :mod:`wormenv.topology`   linking number, writhe, contact link, T_c, <d>, T_f, tangle spacing
+- :mod:`wormenv.meanfield`  2D head SDE, tangling index, phase diagram, gait fits
+- :mod:`wormenv.sim`        the 3D rod simulator of active worms
+- :mod:`wormenv.envs`       Gymnasium and PettingZoo environments
+
+Importing :mod:`wormenv` registers the Gymnasium environments (``WormTangle-v0``,
+``WormUntangle-v0``, ``MeanFieldTangle-v0``) without importing the simulator.
+"""
+from wormenv.errors import SimulationUnstable
+
+__version__ = "0.1.0"
+__all__ = ["SimulationUnstable", "__version__"]
+
+
+def _register_envs() -> None:
+    import gymnasium
+
+    specs = {
+        "WormTangle-v0": "wormenv.envs.worm_tangle:WormTangleEnv",
+        "WormUntangle-v0": "wormenv.envs.worm_tangle:WormUntangleEnv",
+        "MeanFieldTangle-v0": "wormenv.envs.meanfield_tangle:MeanFieldTangleEnv",
+    }
+    for env_id, entry_point in specs.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry_point)
+
+
+_register_envs()

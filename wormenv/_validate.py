@@ -1,0 +1,93 @@
+"""Input checks shared by every module: bad input raises a ValueError that names the argument.
+
+Arrays handed to numba kernels are validated here once, at the Python boundary, so that the
+kernels themselves never see NaN, inf or the wrong shape.
+"""
+from __future__ import annotations
+
+import math
+from numbers import Real
+
+import numpy as np
+
+
+def check_finite(name: str, value) -> float:
+    """Return ``value`` as a float, or raise ValueError if it is not a finite real number."""
+    if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
+    """A finite number > 0 (or >= 0 with ``allow_zero``)."""
+    value = check_finite(name, value)
+    if value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be {bound}, got {value!r}")
+    return value
+
+
+def check_range(name: str, value, lo: float | None = None, hi: float | None = None,
+                *, lo_open: bool = False, hi_open: bool = False) -> float:
+    """A finite number in [lo, hi] (ends open when asked); the message states the range."""
+    value = check_finite(name, value)
+    bad = ((lo is not None and (value < lo or (lo_open and value == lo)))
+           or (hi is not None and (value > hi or (hi_open and value == hi))))
+    if bad:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        lo_s = "-inf" if lo is None else f"{lo:g}"
+        hi_s = "inf" if hi is None else f"{hi:g}"
+        raise ValueError(f"{name} must lie in {left}{lo_s}, {hi_s}{right}, got {value!r}")
+    return value
+
+
+def check_int(name: str, value, lo: int | None = None, hi: int | None = None) -> int:
+    """An integer (not a bool) in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    value = int(value)
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        lo_s = "-inf" if lo is None else str(lo)
+        hi_s = "inf" if hi is None else str(hi)
+        raise ValueError(f"{name} must be an integer in [{lo_s}, {hi_s}], got {value}")
+    return value
+
+
+def as_points(name: str, points, *, dim: int = 3, min_points: int = 2) -> np.ndarray:
+    """A C-contiguous float64 (n, dim) array of finite points with n >= ``min_points``."""
+    try:
+        arr = np.asarray(points)
+    except Exception as exc:  # ragged nested lists and the like
+        raise ValueError(f"{name} must be an (n, {dim}) array of numbers: {exc}") from None
+    if arr.dtype == object or not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
+        raise ValueError(f"{name} must be an (n, {dim}) array of numbers, got dtype {arr.dtype}")
+    if np.iscomplexobj(arr):
+        raise ValueError(f"{name} must be real, got a complex array")
+    if arr.ndim != 2 or arr.shape[1] != dim:
+        raise ValueError(f"{name} must have shape (n, {dim}), got {arr.shape}")
+    if arr.shape[0] < min_points:
+        raise ValueError(f"{name} needs at least {min_points} points, got {arr.shape[0]}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return arr
+
+
+def as_curve_list(name: str, curves, *, dim: int = 3, min_points: int = 2) -> list[np.ndarray]:
+    """A list of validated (n_i, dim) arrays from a list of arrays or one (N, n, dim) array."""
+    if isinstance(curves, np.ndarray):
+        if curves.ndim != 3:
+            raise ValueError(f"{name} must be a list of (n, {dim}) arrays or one (N, n, {dim}) "
+                             f"array, got an array of shape {curves.shape}")
+        curves = list(curves)
+    try:
+        items = list(curves)
+    except TypeError:
+        raise ValueError(f"{name} must be a list of (n, {dim}) arrays or one (N, n, {dim}) "
+                         f"array, got {type(curves).__name__}") from None
+    return [as_points(f"{name}[{i}]", c, dim=dim, min_points=min_points)
+            for i, c in enumerate(items)]
