@@ -1,0 +1,89 @@
+"""Readers for worm centrelines on disk: the authors' ``.mat`` files and our ``.npz`` trajectories.
+
+Both come back in mm as ``(frames, N, n, 3)`` arrays, so the topology toolkit, the simulator's
+initial conditions and the command line share one reader.
+
+The authors' files (``../shared/reference/README.md``) store worm i's x, y, z over n vertices in
+rows 3i..3i+2 of a 3N x n array (``W0``, an initial condition) or a 3N x n x frames array (``W``,
+a stored run), in simulation units of 5/3 mm; ``diskR`` is the dish radius (stored as uint8).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from wormenv.params import SIM_LENGTH_MM
+
+
+@dataclass
+class Centrelines:
+    """Worm centrelines read from a file: ``positions`` is (frames, N, n, 3) in mm."""
+
+    positions: np.ndarray
+    times: np.ndarray | None = None      # s, one per frame, when the file has them
+    dish_radius: float | None = None     # mm
+    source: str = ""
+
+    @property
+    def n_frames(self) -> int:
+        return self.positions.shape[0]
+
+
+def _rows_to_worms(rows: np.ndarray, name: str) -> np.ndarray:
+    """(3N, n[, F]) rows of x, y, z per worm -> (F, N, n, 3)."""
+    if rows.ndim == 2:
+        rows = rows[:, :, None]
+    if rows.ndim != 3 or rows.shape[0] % 3 != 0 or rows.shape[1] < 2:
+        raise ValueError(f"{name} must be a 3N x n (x frames) array, got shape {rows.shape}")
+    n_worms = rows.shape[0] // 3
+    worms = rows.reshape(n_worms, 3, rows.shape[1], rows.shape[2])   # (N, xyz, n, F)
+    return np.ascontiguousarray(worms.transpose(3, 0, 2, 1), dtype=np.float64)
+
+
+def read_mat(path: str | Path) -> Centrelines:
+    """An authors' ``.mat`` file (``W`` trajectory or ``W0`` initial condition), in mm."""
+    import scipy.io
+
+    path = Path(path)
+    data = scipy.io.loadmat(path, mat_dtype=True)
+    key = "W" if "W" in data else "W0" if "W0" in data else None
+    if key is None:
+        raise ValueError(f"path {path} holds neither 'W' nor 'W0' (keys: "
+                         f"{sorted(k for k in data if not k.startswith('__'))})")
+    positions = _rows_to_worms(np.asarray(data[key], dtype=np.float64), f"{path}:{key}")
+    positions *= SIM_LENGTH_MM
+    dish = float(np.asarray(data["diskR"]).ravel()[0]) * SIM_LENGTH_MM if "diskR" in data else None
+    return Centrelines(positions=positions, dish_radius=dish, source=str(path))
+
+
+def read_npz(path: str | Path) -> Centrelines:
+    """A wormenv ``.npz`` (a Trajectory or a single frame): key ``positions`` in mm."""
+    path = Path(path)
+    with np.load(path, allow_pickle=False) as data:
+        if "positions" not in data:
+            raise ValueError(f"path {path} has no 'positions' array (keys: {sorted(data.files)})")
+        positions = np.asarray(data["positions"], dtype=np.float64)
+        times = np.asarray(data["times"], dtype=np.float64) if "times" in data else None
+        dish = float(data["dish_radius"]) if "dish_radius" in data else None
+    if positions.ndim == 3:
+        positions = positions[None]
+    if positions.ndim != 4 or positions.shape[-1] != 3:
+        raise ValueError(f"positions in {path} must be (frames, N, n, 3) or (N, n, 3), "
+                         f"got {positions.shape}")
+    return Centrelines(positions=np.ascontiguousarray(positions), times=times,
+                       dish_radius=dish, source=str(path))
+
+
+def read_centrelines(path: str | Path) -> Centrelines:
+    """Read a ``.mat`` or ``.npz`` file of worm centrelines (mm)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"path {path} does not exist")
+    suffix = path.suffix.lower()
+    if suffix == ".mat":
+        return read_mat(path)
+    if suffix == ".npz":
+        return read_npz(path)
+    raise ValueError(f"path must end in .mat or .npz, got {path.name!r}")
