@@ -1,0 +1,119 @@
+"""Stretching and bending of the discrete worm centreline (supplement sec. 2.2.1).
+
+Each kernel adds minus the gradient of one discrete elastic energy into ``forces`` and returns
+that energy, so that forces and energies stay consistent to round-off (tested against finite
+differences in ``tests/sim/test_elastic.py``).
+
+Conventions (docs/sim_api.md): ``x`` is ``(N, n, 3)`` float64, edge ``k`` of worm ``w`` joins
+vertices ``k`` and ``k + 1``, every edge has the same rest length ``l0``. Energies in nJ
+(uN mm) when lengths are in mm and stiffnesses in uN (EA) or uN mm^2 (E_b I).
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+# Below this length (mm) an edge has no direction: its force is set to zero instead of NaN.
+_TINY = 1e-300
+
+
+@njit(cache=True)
+def stretching_forces(x, rest_length, stiffness, forces):
+    """Stretching energy E_s = (1/2) EA sum_k l0 (|e_k| / l0 - 1)^2 (sec. 2.2.1, E_s).
+
+    The discrete form of (1/2) EA int ds (|x'| - 1)^2 with x' = e_k / l0 on each edge.
+    ``stiffness`` is EA (uN); adds -dE_s/dx into ``forces``; returns E_s.
+    """
+    n_worms, n_vertices = x.shape[0], x.shape[1]
+    inv_l0 = 1.0 / rest_length
+    energy = 0.0
+    for w in range(n_worms):
+        for k in range(n_vertices - 1):
+            e0 = x[w, k + 1, 0] - x[w, k, 0]
+            e1 = x[w, k + 1, 1] - x[w, k, 1]
+            e2 = x[w, k + 1, 2] - x[w, k, 2]
+            length = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            strain = length * inv_l0 - 1.0
+            energy += 0.5 * stiffness * rest_length * strain * strain
+            if length > _TINY:
+                # dE/d|e| = EA strain; the pull acts along the edge.
+                scale = stiffness * strain / length
+                f0 = scale * e0
+                f1 = scale * e1
+                f2 = scale * e2
+                forces[w, k, 0] += f0
+                forces[w, k, 1] += f1
+                forces[w, k, 2] += f2
+                forces[w, k + 1, 0] -= f0
+                forces[w, k + 1, 1] -= f1
+                forces[w, k + 1, 2] -= f2
+    return energy
+
+
+@njit(cache=True)
+def bending_forces(x, rest_length, stiffness, forces):
+    """Bending energy E_b = sum_i E_b I |kb_i|^2 / (2 l0) over interior vertices (sec. 2.2.1, E_b).
+
+    kb_i = 2 e_{i-1} x e_i / (|e_{i-1}| |e_i| + e_{i-1} . e_i) is the discrete curvature binormal,
+    |kb_i| = 2 tan(phi_i / 2) for the turning angle phi_i, so for small angles this is the turning
+    angle squared over the Voronoi length l0, the discrete (1/2) E_b I int ds kappa^2 (the
+    discretisation of Bergou et al. 2008 that the authors' simulator follows). A straight worm
+    has kb = 0 and feels no force. ``stiffness`` is E_b I (uN mm^2); returns E_b.
+    """
+    n_worms, n_vertices = x.shape[0], x.shape[1]
+    k_bend = stiffness / (2.0 * rest_length)
+    energy = 0.0
+    for w in range(n_worms):
+        for i in range(1, n_vertices - 1):
+            a0 = x[w, i, 0] - x[w, i - 1, 0]
+            a1 = x[w, i, 1] - x[w, i - 1, 1]
+            a2 = x[w, i, 2] - x[w, i - 1, 2]
+            b0 = x[w, i + 1, 0] - x[w, i, 0]
+            b1 = x[w, i + 1, 1] - x[w, i, 1]
+            b2 = x[w, i + 1, 2] - x[w, i, 2]
+            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            if la <= _TINY or lb <= _TINY:
+                continue
+            # c = a x b; D = |a||b| + a.b = |a||b| (1 + cos phi) vanishes only for a fold-back,
+            # where the energy is kept finite (huge) rather than infinite.
+            c0 = a1 * b2 - a2 * b1
+            c1 = a2 * b0 - a0 * b2
+            c2 = a0 * b1 - a1 * b0
+            d = la * lb + a0 * b0 + a1 * b1 + a2 * b2
+            d_min = 1e-12 * la * lb
+            if d < d_min:
+                d = d_min
+            cc = c0 * c0 + c1 * c1 + c2 * c2
+            inv_d2 = 1.0 / (d * d)
+            energy += 4.0 * k_bend * cc * inv_d2
+            # E = 4k |c|^2 / D^2; grad_a |c|^2 = 2 b x c, grad_b |c|^2 = 2 c x a,
+            # grad_a D = |b| a/|a| + b, grad_b D = |a| b/|b| + a.
+            s1 = 8.0 * k_bend * inv_d2
+            s2 = 8.0 * k_bend * cc * inv_d2 / d
+            bxc0 = b1 * c2 - b2 * c1
+            bxc1 = b2 * c0 - b0 * c2
+            bxc2 = b0 * c1 - b1 * c0
+            cxa0 = c1 * a2 - c2 * a1
+            cxa1 = c2 * a0 - c0 * a2
+            cxa2 = c0 * a1 - c1 * a0
+            rb = lb / la
+            ra = la / lb
+            ga0 = s1 * bxc0 - s2 * (rb * a0 + b0)
+            ga1 = s1 * bxc1 - s2 * (rb * a1 + b1)
+            ga2 = s1 * bxc2 - s2 * (rb * a2 + b2)
+            gb0 = s1 * cxa0 - s2 * (ra * b0 + a0)
+            gb1 = s1 * cxa1 - s2 * (ra * b1 + a1)
+            gb2 = s1 * cxa2 - s2 * (ra * b2 + a2)
+            # a = x_i - x_{i-1}, b = x_{i+1} - x_i; force = -grad_x E.
+            forces[w, i - 1, 0] += ga0
+            forces[w, i - 1, 1] += ga1
+            forces[w, i - 1, 2] += ga2
+            forces[w, i, 0] += gb0 - ga0
+            forces[w, i, 1] += gb1 - ga1
+            forces[w, i, 2] += gb2 - ga2
+            forces[w, i + 1, 0] -= gb0
+            forces[w, i + 1, 1] -= gb1
+            forces[w, i + 1, 2] -= gb2
+    return energy
