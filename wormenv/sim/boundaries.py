@@ -1,0 +1,173 @@
+"""Scenes and their boundaries: the dish (floor at z = h, cylindrical wall), free space, a
+periodic box.
+
+The authors' code keeps worms in the dish by moving points (reference README): a vertex below
+z = h is pushed up by 0.1 (h - z) per step, one outside the dish radius is projected back
+radially. Moving points by hand is not a force, so it neither conserves nor dissipates energy in
+any controlled way and depends on dt. Here the default walls are soft: a harmonic penalty
+energy (k / 2) d^2 on the penetration depth d of a vertex centre, an exact gradient that enters
+the energy balance. The wall radius is the authors' one (vertex centres stay within R_dish) and
+the floor is at z = h (the worm's surface rests on z = 0). The projection is kept as
+``walls="projection"`` for comparison with their runs.
+
+The default stiffness k is the stretching spring EA / l0 of one link: stiff enough that a worm
+pushed by its head force q sinks less than q l0 / EA (about 0.04 mm at paper-slow), soft enough
+not to tighten the time-step bound much (see `integrator.stability_bound`).
+
+A scene pays only for the boundaries it has: ``free`` computes none, ``periodic`` none either
+(it only sets the box that contact search wraps by), ``dish`` the floor and the wall.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numba import njit
+
+from wormenv._validate import check_positive
+
+SCENE_KINDS = ("dish", "free", "periodic")
+WALL_MODELS = ("soft", "projection")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Where the worms live.
+
+    ``kind``: ``dish`` (floor + cylindrical wall about the z axis), ``free`` or ``periodic``.
+    ``dish_radius`` (mm) None takes the initial condition's. ``floor`` switches the floor of a
+    dish off (a bare cylinder). ``box`` (Lx, Ly, Lz) in mm for a periodic box with its corner at
+    the origin. ``walls``: ``soft`` (penalty energy) or ``projection`` (the authors'). Wall
+    stiffness in uN/mm; None takes EA / l0.
+    """
+
+    kind: str = "dish"
+    dish_radius: float | None = None
+    floor: bool = True
+    box: tuple | None = None
+    walls: str = "soft"
+    wall_stiffness: float | None = None
+
+    def __post_init__(self):
+        if self.kind not in SCENE_KINDS:
+            raise ValueError(f"scene kind must be one of {SCENE_KINDS}, got {self.kind!r}")
+        if self.walls not in WALL_MODELS:
+            raise ValueError(f"walls must be one of {WALL_MODELS}, got {self.walls!r}")
+        if self.dish_radius is not None:
+            check_positive("dish_radius", self.dish_radius)
+        if self.wall_stiffness is not None:
+            check_positive("wall_stiffness", self.wall_stiffness)
+        if not isinstance(self.floor, bool):
+            raise ValueError(f"floor must be a bool, got {self.floor!r}")
+        if self.kind == "periodic":
+            if self.box is None or len(self.box) != 3:
+                raise ValueError(f"box must be (Lx, Ly, Lz) in mm for a periodic scene, "
+                                 f"got {self.box!r}")
+            object.__setattr__(self, "box", tuple(check_positive(f"box[{i}]", b)
+                                                  for i, b in enumerate(self.box)))
+        elif self.box is not None:
+            raise ValueError(f"box is only used by a periodic scene, got kind={self.kind!r}")
+
+    @property
+    def has_floor(self) -> bool:
+        return self.kind == "dish" and self.floor
+
+    @property
+    def has_wall(self) -> bool:
+        return self.kind == "dish"
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["box"] = list(self.box) if self.box is not None else None
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Scene":
+        data = dict(data)
+        if data.get("box") is not None:
+            data["box"] = tuple(data["box"])
+        return cls(**data)
+
+
+def as_scene(scene, dish_radius: float | None) -> Scene:
+    """A `Scene` from a kind name or a Scene, with the dish radius filled from the IC."""
+    if isinstance(scene, str):
+        scene = Scene(kind=scene)
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene must be one of {SCENE_KINDS} or a Scene, got {scene!r}")
+    if scene.kind == "dish" and scene.dish_radius is None:
+        if dish_radius is None:
+            raise ValueError("dish_radius is needed for a dish scene: the initial condition "
+                             "has none; pass Scene('dish', dish_radius=...) or scene='free'")
+        scene = Scene(kind="dish", dish_radius=float(dish_radius), floor=scene.floor,
+                      walls=scene.walls, wall_stiffness=scene.wall_stiffness)
+    return scene
+
+
+# --- soft walls: one energy per function --------------------------------------------------------
+@njit(cache=True)
+def floor_forces(x, height, stiffness, forces):
+    """Floor at z = ``height``: U = (k / 2) (height - z)^2 for every vertex with z < height."""
+    energy = 0.0
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            d = height - x[w, k, 2]
+            if d > 0.0:
+                forces[w, k, 2] += stiffness * d
+                energy += 0.5 * stiffness * d * d
+    return energy
+
+
+@njit(cache=True)
+def wall_forces(x, radius, stiffness, forces):
+    """Cylinder r = sqrt(x^2 + y^2) <= ``radius``: U = (k / 2) (r - radius)^2 outside."""
+    energy = 0.0
+    r2max = radius * radius
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            r2 = x[w, k, 0] * x[w, k, 0] + x[w, k, 1] * x[w, k, 1]
+            if r2 > r2max:
+                r = math.sqrt(r2)
+                d = r - radius
+                f = stiffness * d / r
+                forces[w, k, 0] -= f * x[w, k, 0]
+                forces[w, k, 1] -= f * x[w, k, 1]
+                energy += 0.5 * stiffness * d * d
+    return energy
+
+
+# --- the authors' projection (reference README) -------------------------------------------------
+@njit(cache=True)
+def project_floor(x, height, fraction):
+    """Push every vertex below z = height up by ``fraction`` (0.1) of its depth."""
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            d = height - x[w, k, 2]
+            if d > 0.0:
+                x[w, k, 2] += fraction * d
+
+
+@njit(cache=True)
+def project_wall(x, radius):
+    """Move every vertex outside the cylinder radially back onto it."""
+    r2max = radius * radius
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            r2 = x[w, k, 0] * x[w, k, 0] + x[w, k, 1] * x[w, k, 1]
+            if r2 > r2max:
+                s = radius / math.sqrt(r2)
+                x[w, k, 0] *= s
+                x[w, k, 1] *= s
+
+
+def check_inside(positions: np.ndarray, scene: Scene, radius: float, name: str = "ic") -> None:
+    """ValueError when an initial vertex lies outside the dish (beyond a tenth of h)."""
+    if scene.kind != "dish":
+        return
+    r = np.hypot(positions[..., 0], positions[..., 1])
+    worst = float(r.max())
+    if worst > scene.dish_radius + 0.1 * radius:
+        w = int(np.unravel_index(np.argmax(r), r.shape)[0])
+        raise ValueError(f"{name}: worm {w} reaches r = {worst:.3f} mm, outside the dish of "
+                         f"radius {scene.dish_radius:.3f} mm")

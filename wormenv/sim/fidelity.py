@@ -1,0 +1,98 @@
+"""Fidelity: which terms of the model a simulator computes, and how it steps in time.
+
+A `Fidelity` names the physics that is switched on (twist, inter-worm friction, vertex-vertex
+contact, the link-link contact model, noise), the discretisation (edges per worm) and the time
+stepping (a factor on the preset's dt and the velocity solver). Three presets run from cheap to
+careful:
+
+- ``fast``: the authors' model with friction lagged by one step (one block-tridiagonal solve
+  per step, no iteration); the cheapest setting that keeps the paper's model; for RL.
+- ``paper``: the authors' model and scheme: link-link contact as they coded it (midpoint
+  distance, weight |e_i . e_j|), friction implicit in the new velocity, solved by conjugate
+  gradients to a tolerance.
+- ``accurate``: closest-point (``segment``) contact that does not let worms pass through each
+  other, half the time step, a tighter solver tolerance, and dynamic twist when it is available.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+from wormenv._validate import check_int, check_range
+
+CONTACT_MODELS = ("paper", "segment", "none")
+INTEGRATORS = ("implicit-cg", "implicit-lagged", "implicit-sweeps")
+
+
+@dataclass(frozen=True)
+class Fidelity:
+    """The terms a simulator computes and its time stepping.
+
+    ``vertex_contact`` None follows ``Params.vertex_contact`` (on for the fast preset).
+    ``n_edges`` None keeps the initial condition's mesh. ``integrator`` picks how the implicit
+    velocity equation (drag + viscous Laplacian + friction) is solved:
+
+    - ``implicit-cg``: the whole coupled SPD system by conjugate gradients preconditioned with
+      the per-worm tridiagonal solve, warm-started, to ``solver_tol`` (relative residual);
+    - ``implicit-sweeps``: the same iteration stopped after ``sweeps`` steps;
+    - ``implicit-lagged``: friction from the previous velocity (explicit), the per-worm
+      tridiagonal part implicit: one direct solve.
+    """
+
+    twist: bool = False
+    friction: bool = True
+    vertex_contact: bool | None = None
+    contact_model: str = "paper"
+    noise: bool = True
+    n_edges: int | None = None
+    dt_factor: float = 1.0
+    integrator: str = "implicit-cg"
+    solver_tol: float = 1e-8
+    sweeps: int = 2
+    max_iter: int = 200
+    name: str = "custom"
+
+    def __post_init__(self):
+        for flag in ("twist", "friction", "noise"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"{flag} must be a bool, got {getattr(self, flag)!r}")
+        if self.vertex_contact is not None and not isinstance(self.vertex_contact, bool):
+            raise ValueError(f"vertex_contact must be a bool or None, got {self.vertex_contact!r}")
+        if self.contact_model not in CONTACT_MODELS:
+            raise ValueError(f"contact_model must be one of {CONTACT_MODELS}, "
+                             f"got {self.contact_model!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+        if self.n_edges is not None:
+            check_int("n_edges", self.n_edges, lo=2, hi=10_000)
+        check_range("dt_factor", self.dt_factor, 1e-4, 10.0, lo_open=True)
+        check_range("solver_tol", self.solver_tol, 1e-15, 1e-2)
+        check_int("sweeps", self.sweeps, lo=1, hi=1000)
+        check_int("max_iter", self.max_iter, lo=1, hi=100_000)
+
+    def replace(self, **changes) -> "Fidelity":
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Fidelity":
+        return cls(**data)
+
+
+FIDELITY_PRESETS = {
+    "fast": Fidelity(integrator="implicit-lagged", name="fast"),
+    "paper": Fidelity(name="paper"),
+    "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
+                         twist=False, name="accurate"),
+}
+
+
+def as_fidelity(fidelity) -> Fidelity:
+    """A `Fidelity` from a preset name or a `Fidelity`."""
+    if isinstance(fidelity, Fidelity):
+        return fidelity
+    if isinstance(fidelity, str) and fidelity in FIDELITY_PRESETS:
+        return FIDELITY_PRESETS[fidelity]
+    raise ValueError(f"fidelity must be a Fidelity or one of {sorted(FIDELITY_PRESETS)}, "
+                     f"got {fidelity!r}")

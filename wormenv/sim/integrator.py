@@ -1,0 +1,353 @@
+"""Time stepping: explicit positions, the new velocity from one implicit solve (eq. 6a).
+
+The discrete equation of motion of vertex k of a worm (lumped over its Voronoi length l_k, which
+is l0 inside the worm and l0 / 2 at the two ends) is
+
+    m_k dv_k/dt = F_k(x) - gamma_d A l_k v_k + (eta A / l0) sum_{j~k} (v_j - v_k) - friction,
+
+with m_k = rho A l_k: skin drag, the viscous term eta A v'' as a graph Laplacian along the worm
+(zero viscous force flux through the free ends, the boundary condition F_tot = 0 of sec. 2.2.1)
+and the inter-worm friction of eq. 7a, -zeta A c_ab (v_a - v_b) between vertex pairs. Together
+the dissipation is C v with C symmetric positive semi-definite.
+
+The scheme (the authors' shape, velocity Verlet with the dissipation implicit):
+
+    x' = x + dt v + dt^2 a / 2
+    (M + dt C / 2) v' = M (v + dt a / 2) + dt F(x') / 2
+    a' = 2 (v' - v) / dt - a              (= M^{-1} (F(x') - C v'))
+
+It is second order, symplectic when C = 0, and unconditionally stable in the dissipation; the
+position update is explicit, so dt must resolve the fastest elastic and contact oscillation
+(`stability_bound`).
+
+The solve. Without friction M + dt C / 2 is one tridiagonal matrix per worm, the same for each
+coordinate and each worm: it is factored once and every step costs one Thomas back-substitution.
+Friction couples worms; three solvers (`Fidelity.integrator`):
+
+- ``implicit-cg``: conjugate gradients on the whole SPD system, preconditioned by the per-worm
+  tridiagonal matrix with the friction's diagonal added, warm-started from v + dt a, run to a
+  relative residual (the reference);
+- ``implicit-sweeps``: the same iteration for a fixed number of steps;
+- ``implicit-lagged``: friction taken at the old velocity v (explicit), one tridiagonal solve.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+# --- the discretisation ---------------------------------------------------------------------
+def voronoi_lengths(n_vertices: int, edge_length: float) -> np.ndarray:
+    """l_k: l0 for interior vertices, l0 / 2 at the ends (n_vertices,)."""
+    lengths = np.full(n_vertices, edge_length)
+    lengths[0] = lengths[-1] = 0.5 * edge_length
+    return lengths
+
+
+def stability_bound(worm, wall_stiffness: float = 0.0, vertex_contact: bool = False,
+                    mass_scale: float = 1.0) -> float:
+    """The largest dt (s) for which the explicit position update stays stable.
+
+    Velocity Verlet is stable for omega_max dt < 2. A vertex of mass m = rho A l0 is held by two
+    stretching springs EA / l0 (the chain's top mode has omega^2 = 4 EA / (l0 m)), the wall
+    (``wall_stiffness``) and one link-link contact at the onset of overlap: the force
+    |e_i . e_j| dV/dp (sec. 2.2.1) has stiffness K l0^2 / (2 h_eff) in the separation. Vertex
+    contact adds K l0^2 / (2 h_eff,v) with its own radius. Deep overlaps stiffen the contact by
+    1 + 3 p0 p^2; the run-time guard (`SimulationUnstable`) catches a step that went there.
+    """
+    l0 = worm.edge_length
+    mass = worm.density * worm.area * l0 * mass_scale
+    k_stretch = worm.stretching_stiffness / l0
+    k_contact = worm.contact_stiffness * l0 ** 2 / (2.0 * worm.link_contact_radius)
+    if vertex_contact:
+        k_contact += worm.contact_stiffness * l0 ** 2 / (2.0 * worm.vertex_contact_radius)
+    omega2 = (4.0 * k_stretch + wall_stiffness + k_contact) / mass
+    return 2.0 / math.sqrt(omega2)
+
+
+class Dissipation:
+    """M, the per-worm tridiagonal M + dt C_worm / 2 and its factorisation, for one dt.
+
+    All worms have the same mesh, so one factorisation serves every worm and coordinate.
+    """
+
+    def __init__(self, worm, n_vertices: int, edge_length: float, dt: float):
+        self.dt = float(dt)
+        lengths = voronoi_lengths(n_vertices, edge_length)
+        self.mass = worm.density * worm.area * lengths                       # (n,)
+        self.drag = worm.skin_drag * worm.area * lengths                     # (n,)
+        self.viscous = worm.viscosity * worm.area / edge_length              # per edge
+        degree = np.full(n_vertices, 2.0)
+        degree[0] = degree[-1] = 1.0
+        half = 0.5 * self.dt
+        self.diag = self.mass + half * (self.drag + self.viscous * degree)   # (n,)
+        self.off = np.full(n_vertices - 1, -half * self.viscous)            # (n - 1,)
+        self.c_prime, self.inv_denom = thomas_factor(self.diag, self.off)
+
+
+# --- kernels --------------------------------------------------------------------------------
+@njit(cache=True)
+def advance_positions(x, v, a, dt, x_out):
+    """x' = x + dt v + dt^2 a / 2 into ``x_out``; returns the largest vertex displacement."""
+    half_dt2 = 0.5 * dt * dt
+    worst = 0.0
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            d2 = 0.0
+            for c in range(3):
+                d = dt * v[w, k, c] + half_dt2 * a[w, k, c]
+                x_out[w, k, c] = x[w, k, c] + d
+                d2 += d * d
+            if not d2 <= worst:      # also catches NaN
+                worst = d2 if d2 == d2 else np.inf
+    return math.sqrt(worst)
+
+
+@njit(cache=True)
+def velocity_rhs(mass, v, a, forces, dt, rhs):
+    """b = M (v + dt a / 2) + dt F / 2."""
+    half = 0.5 * dt
+    for w in range(v.shape[0]):
+        for k in range(v.shape[1]):
+            for c in range(3):
+                rhs[w, k, c] = mass[k] * (v[w, k, c] + half * a[w, k, c]) + half * forces[w, k, c]
+
+
+@njit(cache=True)
+def thomas_factor(diag, off):
+    """Factor a symmetric tridiagonal matrix: c'_k and 1 / (d_k - off_{k-1} c'_{k-1})."""
+    n = diag.shape[0]
+    c_prime = np.zeros(n)
+    inv_denom = np.zeros(n)
+    inv_denom[0] = 1.0 / diag[0]
+    for k in range(n - 1):
+        c_prime[k] = off[k] * inv_denom[k]
+        inv_denom[k + 1] = 1.0 / (diag[k + 1] - off[k] * c_prime[k])
+    return c_prime, inv_denom
+
+
+@njit(cache=True)
+def tridiagonal_solve(c_prime, inv_denom, off, rhs, out):
+    """Solve the factored per-worm tridiagonal system for every worm and coordinate."""
+    n_worms, n = rhs.shape[0], rhs.shape[1]
+    for w in range(n_worms):
+        for c in range(3):
+            out[w, 0, c] = rhs[w, 0, c] * inv_denom[0]
+            for k in range(1, n):
+                out[w, k, c] = (rhs[w, k, c] - off[k - 1] * out[w, k - 1, c]) * inv_denom[k]
+            for k in range(n - 2, -1, -1):
+                out[w, k, c] -= c_prime[k] * out[w, k + 1, c]
+
+
+@njit(cache=True)
+def tridiagonal_solve_diag(diag, off, rhs, out, scratch):
+    """Solve with a per-worm diagonal ``diag`` (N, n) and shared ``off``: Thomas, refactored.
+
+    ``scratch`` (2, n) holds c' and 1 / denominator of the worm being solved.
+    """
+    n_worms, n = rhs.shape[0], rhs.shape[1]
+    cp = scratch[0]
+    inv = scratch[1]
+    for w in range(n_worms):
+        inv[0] = 1.0 / diag[w, 0]
+        for k in range(n - 1):
+            cp[k] = off[k] * inv[k]
+            inv[k + 1] = 1.0 / (diag[w, k + 1] - off[k] * cp[k])
+        for c in range(3):
+            out[w, 0, c] = rhs[w, 0, c] * inv[0]
+            for k in range(1, n):
+                out[w, k, c] = (rhs[w, k, c] - off[k - 1] * out[w, k - 1, c]) * inv[k]
+            for k in range(n - 2, -1, -1):
+                out[w, k, c] -= cp[k] * out[w, k + 1, c]
+
+
+@njit(cache=True)
+def friction_apply(flat_a, flat_b, coef, scale, v, out):
+    """out += scale * C_f v, with C_f the friction Laplacian: coef (v_a - v_b) on a, minus on b."""
+    n = v.shape[1]
+    for p in range(flat_a.shape[0]):
+        wa, ka = flat_a[p] // n, flat_a[p] % n
+        wb, kb = flat_b[p] // n, flat_b[p] % n
+        s = scale * coef[p]
+        for c in range(3):
+            f = s * (v[wa, ka, c] - v[wb, kb, c])
+            out[wa, ka, c] += f
+            out[wb, kb, c] -= f
+
+
+@njit(cache=True)
+def _apply_system(diag0, off, flat_a, flat_b, coef, scale, p, out):
+    """out = (M + dt C / 2) p: the per-worm tridiagonal plus the friction Laplacian."""
+    n_worms, n = p.shape[0], p.shape[1]
+    for w in range(n_worms):
+        for k in range(n):
+            for c in range(3):
+                s = diag0[k] * p[w, k, c]
+                if k > 0:
+                    s += off[k - 1] * p[w, k - 1, c]
+                if k < n - 1:
+                    s += off[k] * p[w, k + 1, c]
+                out[w, k, c] = s
+    friction_apply(flat_a, flat_b, coef, scale, p, out)
+
+
+@njit(cache=True)
+def _dot(a, b):
+    s = 0.0
+    fa = a.ravel()
+    fb = b.ravel()
+    for i in range(fa.shape[0]):
+        s += fa[i] * fb[i]
+    return s
+
+
+@njit(cache=True)
+def pcg_solve(diag0, off, flat_a, flat_b, coef, scale, rhs, x, tol, max_iter, fixed,
+              work, pdiag, scratch):
+    """Preconditioned CG for (M + dt C / 2) x = rhs, warm-started from ``x`` (updated in place).
+
+    The preconditioner is the per-worm tridiagonal with the friction diagonal added (a block
+    Jacobi over worms). With ``fixed`` it runs exactly ``max_iter`` iterations (the sweeps
+    variant); otherwise it stops when |r| <= tol |rhs|. Returns the iterations used, or -1 if
+    the tolerance was not reached.
+    ``work`` is (4, N, n, 3) scratch; ``pdiag`` (N, n); ``scratch`` (2, n).
+    """
+    n_worms, n = rhs.shape[0], rhs.shape[1]
+    r = work[0]
+    z = work[1]
+    p = work[2]
+    q = work[3]
+    for w in range(n_worms):
+        for k in range(n):
+            pdiag[w, k] = diag0[k]
+    for i in range(flat_a.shape[0]):
+        s = scale * coef[i]
+        pdiag[flat_a[i] // n, flat_a[i] % n] += s
+        pdiag[flat_b[i] // n, flat_b[i] % n] += s
+    _apply_system(diag0, off, flat_a, flat_b, coef, scale, x, q)
+    fr = r.ravel()
+    fq = q.ravel()
+    fb = rhs.ravel()
+    for i in range(fr.shape[0]):
+        fr[i] = fb[i] - fq[i]
+    b_norm = math.sqrt(_dot(rhs, rhs))
+    threshold = tol * b_norm
+    if not fixed and math.sqrt(_dot(r, r)) <= threshold:
+        return 0
+    tridiagonal_solve_diag(pdiag, off, r, z, scratch)
+    fz = z.ravel()
+    fp = p.ravel()
+    fx = x.ravel()
+    for i in range(fp.shape[0]):
+        fp[i] = fz[i]
+    rz = _dot(r, z)
+    for it in range(1, max_iter + 1):
+        _apply_system(diag0, off, flat_a, flat_b, coef, scale, p, q)
+        pq = _dot(p, q)
+        if pq <= 0.0:
+            return it - 1 if fixed else -1
+        step = rz / pq
+        for i in range(fx.shape[0]):
+            fx[i] += step * fp[i]
+            fr[i] -= step * fq[i]
+        if not fixed and math.sqrt(_dot(r, r)) <= threshold:
+            return it
+        tridiagonal_solve_diag(pdiag, off, r, z, scratch)
+        rz_new = _dot(r, z)
+        beta = rz_new / rz
+        rz = rz_new
+        for i in range(fp.shape[0]):
+            fp[i] = fz[i] + beta * fp[i]
+    return max_iter if fixed else -1
+
+
+@njit(cache=True)
+def finish_step(v_new, v, a, dt, a_out):
+    """a' = 2 (v' - v) / dt - a; returns False if any velocity or acceleration is not finite."""
+    inv = 2.0 / dt
+    ok = True
+    for w in range(v.shape[0]):
+        for k in range(v.shape[1]):
+            for c in range(3):
+                val = inv * (v_new[w, k, c] - v[w, k, c]) - a[w, k, c]
+                a_out[w, k, c] = val
+                if not (math.isfinite(val) and math.isfinite(v_new[w, k, c])):
+                    ok = False
+    return ok
+
+
+@njit(cache=True)
+def warm_start(v, a, dt, out):
+    """v + dt a: the velocity extrapolated one step, the CG's initial guess."""
+    for w in range(v.shape[0]):
+        for k in range(v.shape[1]):
+            for c in range(3):
+                out[w, k, c] = v[w, k, c] + dt * a[w, k, c]
+
+
+@njit(cache=True)
+def kinetic_energy(mass, v):
+    """sum_k m_k |v_k|^2 / 2, nJ."""
+    e = 0.0
+    for w in range(v.shape[0]):
+        for k in range(v.shape[1]):
+            e += 0.5 * mass[k] * (v[w, k, 0] ** 2 + v[w, k, 1] ** 2 + v[w, k, 2] ** 2)
+    return e
+
+
+@njit(cache=True)
+def add_force_noise(amplitude, xi, forces):
+    """forces += amplitude_k xi: white force noise, amplitude_k = sqrt(2 D_b l_k / dt)."""
+    for w in range(forces.shape[0]):
+        for k in range(forces.shape[1]):
+            for c in range(3):
+                forces[w, k, c] += amplitude[k] * xi[w, k, c]
+
+
+class VelocitySolver:
+    """The implicit velocity solve of one simulator (workspace and solver choice)."""
+
+    def __init__(self, dissipation: Dissipation, n_worms: int, n_vertices: int,
+                 integrator: str, tol: float, sweeps: int, max_iter: int, friction_scale: float):
+        self.d = dissipation
+        self.integrator = integrator
+        self.tol = float(tol)
+        self.sweeps = int(sweeps)
+        self.max_iter = int(max_iter)
+        # scale * coef is the dt/2 * zeta A c_ab of the matrix
+        self.scale = 0.5 * dissipation.dt * friction_scale
+        self.friction_scale = friction_scale
+        self.rhs = np.zeros((n_worms, n_vertices, 3))
+        self.work = np.zeros((4, n_worms, n_vertices, 3))
+        self.pdiag = np.zeros((n_worms, n_vertices))
+        self.scratch = np.zeros((2, n_vertices))
+        self.last_iterations = 0
+        self.empty_i = np.zeros(0, dtype=np.int64)
+        self.empty_f = np.zeros(0)
+
+    def solve(self, v, a, forces, v_out, pairs=None) -> int:
+        """v' of the scheme into ``v_out``; ``pairs`` = (flat_a, flat_b, coef) or None.
+
+        Returns the CG iterations (0 for a direct solve, -1 if the tolerance was missed).
+        """
+        d = self.d
+        velocity_rhs(d.mass, v, a, forces, d.dt, self.rhs)
+        if pairs is None or pairs[0].shape[0] == 0:
+            tridiagonal_solve(d.c_prime, d.inv_denom, d.off, self.rhs, v_out)
+            self.last_iterations = 0
+            return 0
+        fa, fb, coef = pairs
+        if self.integrator == "implicit-lagged":
+            friction_apply(fa, fb, coef, -self.scale, v, self.rhs)
+            tridiagonal_solve(d.c_prime, d.inv_denom, d.off, self.rhs, v_out)
+            self.last_iterations = 0
+            return 0
+        warm_start(v, a, d.dt, v_out)
+        fixed = self.integrator == "implicit-sweeps"
+        iters = pcg_solve(d.diag, d.off, fa, fb, coef, self.scale, self.rhs, v_out, self.tol,
+                          self.sweeps if fixed else self.max_iter, fixed, self.work, self.pdiag,
+                          self.scratch)
+        self.last_iterations = iters
+        return iters

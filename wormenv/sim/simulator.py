@@ -1,0 +1,553 @@
+"""The Simulator: the rod model of sec. 2.2-2.3 composed from its kernels, stepped in time.
+
+One step (see `wormenv.sim.integrator` for the scheme):
+
+1. positions x' = x + dt v + dt^2 a / 2 (and the authors' projection onto the dish, if chosen);
+   a vertex that would move more than ``MAX_STEP_FRACTION`` h raises `SimulationUnstable`;
+2. forces at x': stretching and bending (exact gradients), link-link contact over a Verlet pair
+   list from the cell grid (rebuilt when the worms have moved half the skin), vertex contact,
+   soft walls, force noise, the head drive;
+3. the new velocity from one implicit solve of drag + viscous Laplacian + friction;
+4. only then is the step committed (state, drive, noise pointer, time): a failure leaves the
+   last good state.
+
+Randomness: one `numpy.random.Generator` per simulator. Each step consumes a fixed number of
+normals and uniforms, drawn in blocks of ``block`` steps; a checkpoint stores the generator's
+state with the unused rest of the block, so a restored run continues bit-identically whatever
+the sizes of the ``step(n)`` calls.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from wormenv._validate import check_finite, check_int, check_positive
+from wormenv.errors import SimulationUnstable
+from wormenv.params import Params, preset
+from wormenv.sim import boundaries as bd
+from wormenv.sim import integrator as it
+from wormenv.sim.drive import HeadDrive, head_direction
+from wormenv.sim.fidelity import Fidelity, as_fidelity
+
+# A vertex moving further than this fraction of the worm radius in one step is a blow-up: at the
+# paper's speeds a head moves about 0.08 h per step.
+MAX_STEP_FRACTION = 0.5
+# Verlet skin of the contact pair lists, in worm radii.
+SKIN_FRACTION = 0.6
+# Deepest overlap allowed between two initial worms: link midpoints closer than this many h.
+MIN_INITIAL_SEPARATION = 1.0
+CHECKPOINT_VERSION = 1
+
+
+def _optional(module: str):
+    """A kernel module of the kernels engineer, or None while it has not landed."""
+    import importlib
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name == module:
+            return None
+        raise
+
+
+def _load_ic(ic, params: Params, rng):
+    """(positions, dish_radius, name) from an InitialCondition, a name, a path or an array."""
+    initial = _optional("wormenv.sim.initial")
+    if isinstance(ic, str):
+        if initial is None:
+            raise ValueError(f"ic={ic!r}: named initial conditions need wormenv.sim.initial")
+        if ic.endswith(".mat"):
+            ic = initial.load_mat(ic)
+        else:
+            ic = initial.named_initial_condition(ic, params.worm)
+    if initial is not None and isinstance(ic, initial.InitialCondition):
+        return ic.positions.copy(), ic.dish_radius, ic.name
+    if hasattr(ic, "positions") and hasattr(ic, "dish_radius"):
+        return np.asarray(ic.positions, dtype=np.float64), ic.dish_radius, getattr(ic, "name", "")
+    try:
+        arr = np.asarray(ic)
+    except Exception as exc:
+        raise ValueError(f"ic must be an (N, n, 3) array or an InitialCondition: {exc}") from None
+    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number):
+        raise ValueError(f"ic must be an (N, n, 3) array of numbers, got dtype {arr.dtype}")
+    if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[0] < 1 or arr.shape[1] < 3:
+        raise ValueError(f"ic must have shape (N, n, 3) with n >= 3, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("ic contains NaN or inf")
+    return np.array(arr, dtype=np.float64), None, "array"
+
+
+class Simulator:
+    """Active worms as discrete elastic rods (docs/sim_api.md)."""
+
+    def __init__(self, params: Params, ic, scene="dish", fidelity="paper", seed=None):
+        if not isinstance(params, Params):
+            raise ValueError(f"params must be a wormenv.params.Params, got {type(params).__name__}")
+        self.fidelity: Fidelity = as_fidelity(fidelity)
+        if isinstance(seed, np.random.Generator):
+            self.rng = seed
+            self.seed = None
+        elif seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)):
+            if seed is not None and seed < 0:
+                raise ValueError(f"seed must be a non-negative integer, got {seed}")
+            self.seed = None if seed is None else int(seed)
+            self.rng = np.random.default_rng(self.seed)
+        else:
+            raise ValueError(f"seed must be an int, a numpy Generator or None, got {seed!r}")
+
+        positions, dish_radius, self.ic_name = _load_ic(ic, params, self.rng)
+        n_edges = positions.shape[1] - 1
+        if self.fidelity.n_edges is not None and self.fidelity.n_edges != n_edges:
+            from wormenv.sim.initial import resample
+            positions = resample(positions, self.fidelity.n_edges)
+            n_edges = self.fidelity.n_edges
+        if n_edges != params.worm.n_edges:
+            params = params.replace(worm__n_edges=n_edges)
+        self.params = params
+        self.scene = bd.as_scene(scene, dish_radius)
+        self._setup(positions)
+        self._x = positions
+        self._check_initial()
+        self._v = np.zeros_like(positions)
+        self._a = np.zeros_like(positions)
+        self._time = 0.0
+        self._steps = 0
+        self.drive = HeadDrive(params.drive, self.n_worms, self.dt, self.rng,
+                               noise=self.fidelity.noise, theta0=self._head_angles(positions))
+        self._draw_block()
+        self._rebuild_pairs(self._x)
+        self._a = self._initial_acceleration()
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_preset(cls, preset_name: str = "paper-slow", ic="8_worms", gamma=None, seed=0,
+                    fidelity="paper", scene="dish", **param_changes) -> "Simulator":
+        """A simulator from a preset name, an initial condition (name, path, array) and options.
+
+        ``gamma`` sets the chirality number; other ``param_changes`` go to `Params.replace`
+        (``dt=...``, ``worm__friction=...``, ``drive__alpha=...``).
+        """
+        if gamma is not None:
+            param_changes["drive__gamma"] = gamma
+        params = preset(preset_name, **param_changes)
+        return cls(params, ic, scene=scene, fidelity=fidelity, seed=seed)
+
+    def _setup(self, positions):
+        """Constants of the composed model: which terms, their stiffnesses, the dt bound."""
+        p, f, worm = self.params, self.fidelity, self.params.worm
+        self.n_worms, self.n_vertices = positions.shape[0], positions.shape[1]
+        self.rest_length = worm.edge_length
+        self.dt = p.dt * f.dt_factor
+        self.elastic = _optional("wormenv.sim.elastic")
+        self.contact = _optional("wormenv.sim.contact")
+        self.grid = _optional("wormenv.sim.grid")
+        self.friction_kernels = _optional("wormenv.sim.friction")
+        self.twist_kernels = _optional("wormenv.sim.twist") if f.twist else None
+        if f.twist and self.twist_kernels is None:
+            raise ValueError("fidelity.twist=True needs wormenv.sim.twist, which is not "
+                             "available yet; use twist=False")
+        have_contact = self.contact is not None and self.grid is not None
+        self.link_model = f.contact_model if have_contact else "none"
+        vc = p.vertex_contact if f.vertex_contact is None else f.vertex_contact
+        self.vertex_contact_on = bool(vc and have_contact)
+        self.friction_on = bool(f.friction and worm.friction > 0 and self.friction_kernels
+                                is not None and self.link_model != "none")
+        s = self.scene
+        self.wall_stiffness = (s.wall_stiffness if s.wall_stiffness is not None
+                               else worm.stretching_stiffness / self.rest_length)
+        self.soft_walls = s.walls == "soft"
+        wall_k = self.wall_stiffness if (s.kind == "dish" and self.soft_walls) else 0.0
+        self.dt_bound = it.stability_bound(worm, wall_k, self.vertex_contact_on)
+        check_positive("dt", self.dt)
+        if self.dt > self.dt_bound:
+            raise ValueError(f"dt = {self.dt:.4g} s exceeds the stability bound "
+                             f"{self.dt_bound:.4g} s of the explicit position update "
+                             f"(stretching EA/l0, contact K, wall stiffness); use dt <= "
+                             f"{self.dt_bound:.4g}")
+        if s.kind == "periodic" and self.link_model != "none":
+            raise ValueError("scene 'periodic': contact across the box faces needs a periodic "
+                             "pair search, which wormenv.sim.grid does not offer yet; use "
+                             "Fidelity(contact_model='none') or scene 'free'")
+        self.dissipation = it.Dissipation(worm, self.n_vertices, self.rest_length, self.dt)
+        self.solver = it.VelocitySolver(self.dissipation, self.n_worms, self.n_vertices,
+                                        f.integrator, f.solver_tol, f.sweeps, f.max_iter,
+                                        worm.friction * worm.area)
+        self.noise_amplitude = (np.sqrt(2.0 * worm.force_noise
+                                        * it.voronoi_lengths(self.n_vertices, self.rest_length)
+                                        / self.dt) if f.noise else None)
+        self.K = worm.contact_stiffness
+        self.h_link = worm.link_contact_radius
+        self.h_vertex = worm.vertex_contact_radius
+        self.skin = SKIN_FRACTION * worm.radius
+        # random numbers per step: force noise (N n 3) then the drive's normals (5 N)
+        self._n_force_normals = self.n_worms * self.n_vertices * 3 if f.noise else 0
+        self._n_normals = self._n_force_normals + 5 * self.n_worms
+        self._block = max(1, min(1000, 400_000 // max(self._n_normals, 1)))
+        shape = (self.n_worms, self.n_vertices, 3)
+        self._x_new = np.zeros(shape)
+        self._v_new = np.zeros(shape)
+        self._a_new = np.zeros(shape)
+        self._forces = np.zeros(shape)
+        self._energies = {}
+        self._friction_pairs = None
+
+    def _head_angles(self, x):
+        """The drive starts along each head's horizontal tangent (random if it is vertical)."""
+        t = x[:, -1, :2] - x[:, -2, :2]
+        angles = np.arctan2(t[:, 1], t[:, 0])
+        flat = np.hypot(t[:, 0], t[:, 1]) < 1e-9
+        if np.any(flat):
+            angles[flat] = self.rng.uniform(0.0, 2.0 * np.pi, int(flat.sum()))
+        return angles
+
+    def _check_initial(self):
+        x, worm = self._x, self.params.worm
+        bd.check_inside(x, self.scene, worm.radius, "ic")
+        if self.scene.has_floor and float(x[..., 2].min()) < 0.0:
+            raise ValueError(f"ic: a vertex lies below the dish floor (z = "
+                             f"{float(x[..., 2].min()):.3f} mm < 0)")
+        edges = np.linalg.norm(np.diff(x, axis=1), axis=-1)
+        if edges.min() < 0.2 * self.rest_length or edges.max() > 3.0 * self.rest_length:
+            raise ValueError(f"ic: edge lengths must lie within [0.2, 3] rest lengths "
+                             f"({self.rest_length:.4g} mm), got [{edges.min():.4g}, "
+                             f"{edges.max():.4g}] mm")
+        if self.grid is not None:
+            limit = MIN_INITIAL_SEPARATION * worm.radius
+            pairs = self.grid.link_pairs(x, limit, 0.0)
+            if pairs.shape[0]:
+                mid = 0.5 * (x[:, 1:] + x[:, :-1])
+                d = np.linalg.norm(mid[pairs[:, 0], pairs[:, 1]] - mid[pairs[:, 2], pairs[:, 3]],
+                                   axis=-1)
+                i = int(np.argmin(d))
+                a, b = pairs[i, 0], pairs[i, 2]
+                raise ValueError(f"ic: worms {a} and {b} overlap (link midpoints "
+                                 f"{d[i]:.3f} mm apart, below {limit:.3f} mm = "
+                                 f"{MIN_INITIAL_SEPARATION:g} h): beyond the contact range")
+
+    # ------------------------------------------------------------------ random numbers
+    def _draw_block(self):
+        self._normals = self.rng.standard_normal((self._block, self._n_normals))
+        self._uniforms = self.rng.random((self._block, self.n_worms))
+        self._cursor = 0
+
+    def _noise_views(self):
+        """This step's random numbers: force noise, drive normals, flip uniforms."""
+        if self._cursor >= self._block:
+            self._draw_block()
+        row = self._normals[self._cursor]
+        nf, N = self._n_force_normals, self.n_worms
+        force = row[:nf].reshape(N, self.n_vertices, 3) if nf else None
+        drive = row[nf:].reshape(5, N)
+        return force, drive, self._uniforms[self._cursor]
+
+    # ------------------------------------------------------------------ pair lists
+    def _rebuild_pairs(self, x):
+        """Verlet pair lists at ``x``: every pair within the contact range plus the skin."""
+        self._moved = 0.0
+        if self.link_model == "none":
+            self._link_pairs = np.zeros((0, 4), dtype=np.int64)
+        else:
+            longest = float(np.linalg.norm(np.diff(x, axis=1), axis=-1).max())
+            cutoff = self.grid.link_cutoff(self.h_link, longest, self.link_model, self.skin)
+            self._link_pairs = self.grid.link_pairs(x, cutoff, 0.0)
+        if self.vertex_contact_on:
+            self._vertex_pairs = self.grid.vertex_pairs(x, 2.0 * self.h_vertex + self.skin, 0.0)
+        else:
+            self._vertex_pairs = np.zeros((0, 4), dtype=np.int64)
+
+    # ------------------------------------------------------------------ forces
+    def _compute_forces(self, x, forces, force_noise, with_drive=True) -> dict:
+        """All forces at ``x`` into ``forces`` (zeroed here); returns the energies by term."""
+        forces.fill(0.0)
+        worm, e = self.params.worm, {}
+        if self.elastic is not None:
+            e["stretching"] = self.elastic.stretching_forces(x, self.rest_length,
+                                                             worm.stretching_stiffness, forces)
+            e["bending"] = self.elastic.bending_forces(x, self.rest_length,
+                                                       worm.bending_stiffness, forces)
+        if self.link_model != "none":
+            kernel = (self.contact.paper_link_contact if self.link_model == "paper"
+                      else self.contact.segment_link_contact)
+            e["link_contact"] = kernel(x, self._link_pairs, self.K, self.h_link,
+                                       worm.contact_stiffening, forces)
+        if self.vertex_contact_on:
+            e["vertex_contact"] = self.contact.vertex_contact(
+                x, self._vertex_pairs, self.K, self.h_vertex, worm.contact_stiffening, forces)
+        if self.scene.kind == "dish" and self.soft_walls:
+            if self.scene.has_floor:
+                e["floor"] = bd.floor_forces(x, worm.radius, self.wall_stiffness, forces)
+            e["wall"] = bd.wall_forces(x, self.scene.dish_radius, self.wall_stiffness, forces)
+        if force_noise is not None:
+            it.add_force_noise(self.noise_amplitude, force_noise, forces)
+        return e
+
+    def _initial_acceleration(self):
+        e = self._compute_forces(self._x, self._forces, None)
+        self._energies = e
+        self._update_friction(self._x)
+        a = np.zeros_like(self._x)
+        # a_0 = M^{-1} (F(x_0) - C v_0) with v_0 = 0
+        a[:] = self._forces / self.dissipation.mass[None, :, None]
+        return a
+
+    def _update_friction(self, x):
+        if self.friction_on:
+            fa, fb, c = self.friction_kernels.friction_pairs(x, self._link_pairs,
+                                                             self.params.worm.radius,
+                                                             self.rest_length)
+            self._friction_pairs = (fa, fb, c)
+        else:
+            self._friction_pairs = None
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps; raises SimulationUnstable (state at the last good step)."""
+        n = check_int("n", n, lo=0)
+        for _ in range(n):
+            self._step_once()
+
+    def _step_once(self):
+        dt, h = self.dt, self.params.worm.radius
+        force_noise, drive_normals, uniforms = self._noise_views()
+        moved = it.advance_positions(self._x, self._v, self._a, dt, self._x_new)
+        if not moved <= MAX_STEP_FRACTION * h:
+            raise SimulationUnstable(
+                f"at t = {self._time:.6g} s (step {self._steps}) a vertex would move "
+                f"{moved:.3g} mm in one step (limit {MAX_STEP_FRACTION} h = "
+                f"{MAX_STEP_FRACTION * h:.3g} mm); state left at the last good step")
+        x_new = self._x_new
+        if self.scene.kind == "dish" and not self.soft_walls:
+            if self.scene.has_floor:
+                bd.project_floor(x_new, h, 0.1)
+            bd.project_wall(x_new, self.scene.dish_radius)
+        rebuild = self._moved + moved > 0.5 * self.skin
+        if rebuild:
+            saved_pairs = (self._link_pairs, self._vertex_pairs, self._moved)
+            self._rebuild_pairs(x_new)
+        energies = self._compute_forces(x_new, self._forces, force_noise)
+        self.drive.add_forces(drive_normals[1:4].T.copy(), self._forces)
+        self._update_friction(x_new)
+        self.solver.solve(self._v, self._a, self._forces, self._v_new, self._friction_pairs)
+        ok = it.finish_step(self._v_new, self._v, self._a, dt, self._a_new)
+        if not ok:
+            if rebuild:
+                self._link_pairs, self._vertex_pairs, self._moved = saved_pairs
+            raise SimulationUnstable(
+                f"at t = {self._time:.6g} s (step {self._steps}) the velocity became "
+                f"non-finite; state left at the last good step")
+        # commit
+        self._x, self._x_new = self._x_new, self._x
+        self._v, self._v_new = self._v_new, self._v
+        self._a, self._a_new = self._a_new, self._a
+        self._moved = 0.0 if rebuild else self._moved + moved
+        self.drive.advance(drive_normals[0], uniforms, drive_normals[4])
+        self._energies = energies
+        self._cursor += 1
+        self._steps += 1
+        self._time = self._steps * dt
+
+    def run(self, t: float, record_every: float | None = None, progress: bool = False,
+            every_steps: int | None = None):
+        """Run for ``t`` seconds and return the `Trajectory` of the frames recorded.
+
+        Frames are taken every ``record_every`` seconds (rounded to whole steps) or every
+        ``every_steps`` steps; with neither, about 200 frames evenly over the run. The first
+        frame is the state before the run, the last one the state at its end.
+        """
+        from wormenv.sim.trajectory import Trajectory
+        t = check_positive("t", t)
+        n_steps = max(1, int(round(t / self.dt)))
+        if every_steps is not None:
+            every = check_int("every_steps", every_steps, lo=1)
+        elif record_every is not None:
+            every = max(1, int(round(check_positive("record_every", record_every) / self.dt)))
+        else:
+            every = max(1, n_steps // 200)
+        marks = list(range(0, n_steps, every)) + [n_steps]
+        n_frames = len(marks)
+        pos = np.empty((n_frames, self.n_worms, self.n_vertices, 3))
+        times = np.empty(n_frames)
+        heads = {k: np.empty((n_frames, self.n_worms)) for k in ("theta", "sign", "force")}
+        heads["controlled"] = np.empty((n_frames, self.n_worms), dtype=bool)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+            bar = tqdm(total=n_steps, unit="step", desc="simulate")
+
+        def record(i):
+            pos[i] = self._x
+            times[i] = self._time
+            for k, v in self.head_state.items():
+                heads[k][i] = v
+
+        record(0)
+        done = 0
+        try:
+            for i, mark in enumerate(marks[1:], start=1):
+                self.step(mark - done)
+                if bar is not None:
+                    bar.update(mark - done)
+                done = mark
+                record(i)
+        except SimulationUnstable:
+            if bar is not None:
+                bar.close()
+            raise
+        if bar is not None:
+            bar.close()
+        return Trajectory(times, pos, heads, self._meta())
+
+    def _meta(self) -> dict:
+        return {"dish_radius": self.scene.dish_radius, "dt": self.dt, "seed": self.seed,
+                "params": self.params.to_dict(), "fidelity": self.fidelity.to_dict(),
+                "scene": self.scene.to_dict(), "ic": self.ic_name,
+                "active_terms": list(self.active_terms)}
+
+    # ------------------------------------------------------------------ state access
+    @property
+    def positions(self) -> np.ndarray:
+        return self._x.copy()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        return self._v.copy()
+
+    @property
+    def time(self) -> float:
+        return float(self._time)
+
+    @property
+    def steps(self) -> int:
+        return self._steps
+
+    @property
+    def head_direction(self) -> np.ndarray:
+        return head_direction(self.drive.theta)
+
+    @property
+    def head_state(self) -> dict:
+        d = self.drive
+        return {"theta": d.theta.copy(), "sign": d.sign.copy(),
+                "force": np.where(d.controlled, d.command_force, d.force),
+                "controlled": d.controlled.copy()}
+
+    def set_head_command(self, worm: int, turn_rate: float, force: float) -> None:
+        """Replace the scripted +-alpha and q of ``worm`` by a turning rate (rad/s) and force (uN)."""
+        worm = check_int("worm", worm, lo=0, hi=self.n_worms - 1)
+        turn_rate = check_finite("turn_rate", turn_rate)
+        force = check_finite("force", force)
+        if abs(turn_rate) > 100.0 * self.params.drive.alpha + 1e4:
+            raise ValueError(f"turn_rate must be within +-{100 * self.params.drive.alpha + 1e4:.4g}"
+                             f" rad/s, got {turn_rate}")
+        if force < 0 or force > 1e3 * max(self.params.drive.force, 1.0):
+            raise ValueError(f"force must lie in [0, {1e3 * max(self.params.drive.force, 1.0):.4g}]"
+                             f" uN, got {force}")
+        self.drive.set_command(worm, turn_rate, force)
+
+    def release_head_command(self, worm: int) -> None:
+        worm = check_int("worm", worm, lo=0, hi=self.n_worms - 1)
+        self.drive.release(worm)
+
+    @property
+    def active_terms(self) -> tuple:
+        terms = []
+        if self.elastic is not None:
+            terms += ["stretching", "bending"]
+        if self.twist_kernels is not None:
+            terms.append("twist")
+        if self.link_model != "none":
+            terms.append(f"link_contact:{self.link_model}")
+        if self.vertex_contact_on:
+            terms.append("vertex_contact")
+        if self.friction_on:
+            terms.append("friction")
+        terms += ["drag", "viscous"]
+        if self.fidelity.noise:
+            terms.append("noise")
+        terms.append("head_drive")
+        if self.scene.kind == "dish":
+            kind = "" if self.soft_walls else ":projection"
+            if self.scene.has_floor:
+                terms.append("floor" + kind)
+            terms.append("wall" + kind)
+        return tuple(terms)
+
+    def energy(self) -> dict:
+        """Energies (nJ) of the current state by term, with ``kinetic`` and ``total``.
+
+        ``total`` = elastic + contact + walls + kinetic: with noise and drive off it never rises.
+        """
+        scratch = np.zeros_like(self._x)
+        e = self._compute_forces(self._x, scratch, None)
+        e["kinetic"] = it.kinetic_energy(self.dissipation.mass, self._v)
+        e["total"] = float(sum(e.values()))
+        return {k: float(v) for k, v in e.items()}
+
+    # ------------------------------------------------------------------ checkpoints
+    def save(self, path) -> Path:
+        """Write the whole state (RNG and pre-drawn noise included) to an ``.npz``."""
+        path = Path(path)
+        header = {"version": CHECKPOINT_VERSION, "params": self.params.to_dict(),
+                  "fidelity": self.fidelity.to_dict(), "scene": self.scene.to_dict(),
+                  "seed": self.seed, "ic": self.ic_name, "time": self._time,
+                  "steps": self._steps, "cursor": self._cursor, "moved": self._moved,
+                  "rng": self.rng.bit_generator.state,
+                  "bit_generator": type(self.rng.bit_generator).__name__}
+        d = self.drive.state()
+        np.savez(path, header=json.dumps(_plain(header)), x=self._x, v=self._v, a=self._a,
+                 normals=self._normals, uniforms=self._uniforms, link_pairs=self._link_pairs,
+                 vertex_pairs=self._vertex_pairs, **{f"drive_{k}": v for k, v in d.items()})
+        return path
+
+    @classmethod
+    def load(cls, path) -> "Simulator":
+        """A simulator restored from `save`; it continues bit-identically."""
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"path {path} does not exist")
+        with np.load(path, allow_pickle=False) as data:
+            header = json.loads(str(data["header"]))
+            arrays = {k: data[k] for k in data.files if k != "header"}
+        if header.get("version") != CHECKPOINT_VERSION:
+            raise ValueError(f"path {path}: checkpoint version {header.get('version')} is not "
+                             f"{CHECKPOINT_VERSION}")
+        params = Params.from_dict(header["params"])
+        fidelity = Fidelity.from_dict(header["fidelity"])
+        scene = bd.Scene.from_dict(header["scene"])
+        bitgen = getattr(np.random, header["bit_generator"])()
+        bitgen.state = header["rng"]
+        sim = cls.__new__(cls)
+        sim.fidelity, sim.params, sim.scene = fidelity, params, scene
+        sim.rng, sim.seed, sim.ic_name = np.random.Generator(bitgen), header["seed"], header["ic"]
+        sim._setup(arrays["x"])
+        sim._x, sim._v, sim._a = (np.ascontiguousarray(arrays[k]) for k in ("x", "v", "a"))
+        sim._time, sim._steps = float(header["time"]), int(header["steps"])
+        sim.drive = HeadDrive(params.drive, sim.n_worms, sim.dt, np.random.default_rng(0),
+                              noise=fidelity.noise, theta0=arrays["drive_theta"])
+        sim.drive.load_state({k[6:]: v for k, v in arrays.items() if k.startswith("drive_")})
+        sim._normals, sim._uniforms = arrays["normals"], arrays["uniforms"]
+        sim._cursor, sim._moved = int(header["cursor"]), float(header["moved"])
+        sim._link_pairs = np.ascontiguousarray(arrays["link_pairs"], dtype=np.int64)
+        sim._vertex_pairs = np.ascontiguousarray(arrays["vertex_pairs"], dtype=np.int64)
+        sim._update_friction(sim._x)
+        return sim
+
+    def __repr__(self) -> str:
+        return (f"Simulator(n_worms={self.n_worms}, n_vertices={self.n_vertices}, "
+                f"t={self._time:.4g} s, dt={self.dt:.4g} s, scene={self.scene.kind!r}, "
+                f"fidelity={self.fidelity.name!r}, terms={self.active_terms})")
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value
