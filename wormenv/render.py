@@ -1,0 +1,291 @@
+"""Headless pictures of worms: a top view rasterised with numba, and animations of trajectories.
+
+:func:`render_frame` draws each worm as a thick polyline (a tube of the worm's radius) seen from
+above: a z-buffer keeps the highest worm on top where worms cross, brightness rises with height
+(so a pile reads as a pile), a radial shade gives the tube its roundness, and the head vertex
+carries a dark dot. The dish wall is a grey circle. A frame of 8 worms at 256 x 256 costs well
+under a millisecond after compilation (docs/simulate.md), so environments can call it from
+``render()`` every step.
+
+:func:`save_animation` renders a :class:`~wormenv.sim.trajectory.Trajectory` to ``.gif``
+(Pillow, always available) or ``.mp4`` (needs the ffmpeg writer of ``imageio-ffmpeg``).
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from wormenv._validate import check_int, check_positive
+
+# A qualitative palette (Okabe-Ito and friends, RGB 0-1): neighbouring worms are told apart.
+PALETTE = np.array([
+    (0.00, 0.45, 0.70), (0.90, 0.62, 0.00), (0.00, 0.62, 0.45), (0.80, 0.40, 0.00),
+    (0.34, 0.71, 0.91), (0.80, 0.47, 0.65), (0.55, 0.55, 0.10), (0.60, 0.30, 0.85),
+    (0.85, 0.25, 0.25), (0.30, 0.30, 0.75), (0.45, 0.75, 0.25), (0.65, 0.45, 0.30),
+])
+BACKGROUND = (0.97, 0.97, 0.95)
+DISH_COLOUR = (0.55, 0.55, 0.55)
+HEAD_COLOUR = (0.08, 0.08, 0.08)
+
+
+# --- the rasteriser (plain arrays only) ---------------------------------------------------------
+@njit(cache=True)
+def _draw_tubes(px, py, order, radius_px, colours, lift, image):
+    """Rasterise the links of every worm as tubes of ``radius_px`` into ``image`` (H, W, 3).
+
+    ``px``, ``py`` are (N, n) pixel coordinates; links are painted in ``order`` (lowest first:
+    the painter's algorithm, so a higher worm covers a lower one), ``lift`` (N, n - 1) in [0, 1]
+    is each link's height in the shading range. Edge pixels are blended by their coverage; the
+    next link of the same worm replaces rather than re-blends its neighbour's edge pixels, so the
+    joints do not show.
+    """
+    height, width = image.shape[0], image.shape[1]
+    n = px.shape[1]
+    reach = radius_px + 0.5
+    owner = np.full((height, width), -10, np.int64)   # flat link index that painted the pixel
+    dist = np.empty((height, width))                  # read only where owner is set
+    under = np.empty((height, width, 3))              # the picture below that link
+    for m in range(order.shape[0]):
+        link = order[m]
+        w = link // (n - 1)
+        k = link - w * (n - 1)
+        ax, ay, bx, by = px[w, k], py[w, k], px[w, k + 1], py[w, k + 1]
+        dx, dy = bx - ax, by - ay
+        seg2 = dx * dx + dy * dy
+        i0 = max(int(np.floor(min(ay, by) - reach)), 0)
+        i1 = min(int(np.ceil(max(ay, by) + reach)), height - 1)
+        j0 = max(int(np.floor(min(ax, bx) - reach)), 0)
+        j1 = min(int(np.ceil(max(ax, bx) + reach)), width - 1)
+        for i in range(i0, i1 + 1):
+            cy = i + 0.5
+            for j in range(j0, j1 + 1):
+                cx = j + 0.5
+                t = 0.0
+                if seg2 > 0.0:
+                    t = min(max(((cx - ax) * dx + (cy - ay) * dy) / seg2, 0.0), 1.0)
+                ex = cx - (ax + t * dx)
+                ey = cy - (ay + t * dy)
+                d = np.sqrt(ex * ex + ey * ey)
+                if d >= reach:
+                    continue
+                prev = owner[i, j]
+                neighbour = prev >= 0 and prev // (n - 1) == w and abs(prev - link) <= 2
+                if neighbour:
+                    if d >= dist[i, j]:
+                        continue
+                else:
+                    for c in range(3):
+                        under[i, j, c] = image[i, j, c]
+                owner[i, j] = link
+                dist[i, j] = d
+                cover = min(reach - d, 1.0)
+                q = min(d / radius_px, 1.0)
+                up = lift[w, k]
+                shade = (0.7 + 0.3 * up) * (1.0 - 0.35 * q * q)
+                for c in range(3):
+                    value = min(colours[w, c] * shade + 0.25 * up * (1.0 - q), 1.0)
+                    image[i, j, c] = under[i, j, c] * (1.0 - cover) + value * cover
+
+
+@njit(cache=True)
+def _draw_discs(px, py, radius_px, colour, image):
+    """Filled discs of ``radius_px`` at the points (px, py), on top of everything."""
+    height, width = image.shape[0], image.shape[1]
+    reach = radius_px + 0.5
+    for m in range(px.shape[0]):
+        i0 = max(int(np.floor(py[m] - reach)), 0)
+        i1 = min(int(np.ceil(py[m] + reach)), height - 1)
+        j0 = max(int(np.floor(px[m] - reach)), 0)
+        j1 = min(int(np.ceil(px[m] + reach)), width - 1)
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                d = np.sqrt((j + 0.5 - px[m]) ** 2 + (i + 0.5 - py[m]) ** 2)
+                if d < reach:
+                    cover = min(reach - d, 1.0)
+                    for c in range(3):
+                        image[i, j, c] = image[i, j, c] * (1.0 - cover) + colour[c] * cover
+
+
+@njit(cache=True)
+def _to_uint8(image):
+    out = np.empty(image.shape, np.uint8)
+    flat, dest = image.ravel(), out.ravel()
+    for m in range(flat.shape[0]):
+        dest[m] = np.uint8(min(max(flat[m], 0.0), 1.0) * 255.0 + 0.5)
+    return out
+
+
+# --- the view ---------------------------------------------------------------------------------
+def view_extent(positions, dish_radius: float | None = None, margin: float = 0.04):
+    """(x_min, x_max, y_min, y_max) in mm that shows the dish, or else all the worms."""
+    if dish_radius is not None:
+        r = (1.0 + margin) * float(dish_radius)
+        return (-r, r, -r, r)
+    pts = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    lo, hi = pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)
+    pad = margin * float(max(hi - lo)) + 1.0
+    return (lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad)
+
+
+@lru_cache(maxsize=16)
+def _cached_background(width, height, extent, dish_radius):
+    image = _background(width, height, extent, dish_radius)
+    image.flags.writeable = False
+    return image
+
+
+def _background(width, height, extent, dish_radius):
+    """The empty picture: background and, when there is one, the dish wall as a grey ring."""
+    image = np.empty((height, width, 3))
+    image[:] = BACKGROUND
+    if dish_radius is not None:
+        scale, ox, oy = _transform(width, height, extent)
+        jj, ii = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+        r_px = np.hypot((jj - ox) / scale, (oy - ii) / scale) * scale
+        ring = np.clip(1.2 - np.abs(r_px - dish_radius * scale), 0.0, 1.0)[..., None]
+        image = image * (1.0 - ring) + np.asarray(DISH_COLOUR) * ring
+    return image
+
+
+def _transform(width, height, extent):
+    """Pixels per mm and the pixel position of the origin, keeping the aspect ratio."""
+    x0, x1, y0, y1 = extent
+    scale = min(width / (x1 - x0), height / (y1 - y0))
+    ox = 0.5 * width - scale * 0.5 * (x0 + x1)
+    oy = 0.5 * height + scale * 0.5 * (y0 + y1)     # image rows grow downwards, y upwards
+    return scale, ox, oy
+
+
+def worm_colours(n_worms: int) -> np.ndarray:
+    """(N, 3) RGB in [0, 1]: the palette, repeated."""
+    return PALETTE[np.arange(n_worms) % len(PALETTE)]
+
+
+def render_frame(positions, dish_radius: float | None = None, width: int = 256, height: int = 256,
+                 *, extent=None, radius: float = 0.5, colours=None, z_range=(0.5, 8.0),
+                 heads: bool = True, background: np.ndarray | None = None) -> np.ndarray:
+    """A top view of worms as an (H, W, 3) uint8 RGB image.
+
+    positions: (N, n, 3) mm (vertex n-1 the head); dish_radius: mm, drawn and used for the view
+    unless ``extent`` (x_min, x_max, y_min, y_max, mm) is given; radius: the tube radius in mm;
+    colours: (N, 3) RGB in [0, 1] (default: a qualitative palette); z_range: heights mapped from
+    dim to bright; heads: mark each head with a dark dot; background: a float (H, W, 3) picture
+    in [0, 1] to draw on (see :func:`background_image`, to reuse across frames).
+    """
+    x = np.asarray(positions, dtype=np.float64)
+    if x.ndim != 3 or x.shape[2] != 3 or x.shape[1] < 2:
+        raise ValueError(f"positions must have shape (N, n, 3) with n >= 2, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("positions contains NaN or inf")
+    width = check_int("width", width, lo=8, hi=8192)
+    height = check_int("height", height, lo=8, hi=8192)
+    radius = check_positive("radius", radius)
+    if dish_radius is not None:
+        dish_radius = check_positive("dish_radius", dish_radius)
+    extent = view_extent(x, dish_radius) if extent is None else _check_extent(extent)
+    if colours is None:
+        colours = worm_colours(x.shape[0])
+    colours = np.ascontiguousarray(colours, dtype=np.float64)
+    if colours.shape != (x.shape[0], 3) or not np.all(np.isfinite(colours)):
+        raise ValueError(f"colours must be a finite ({x.shape[0]}, 3) array, got {colours.shape}")
+    z_lo, z_hi = (float(v) for v in z_range)
+    if not (np.isfinite(z_lo) and np.isfinite(z_hi) and z_hi > z_lo):
+        raise ValueError(f"z_range must be (low, high) with high > low, got {z_range!r}")
+
+    if background is None:
+        image = _cached_background(width, height, tuple(extent), dish_radius).copy()
+    else:
+        if background.shape != (height, width, 3):
+            raise ValueError(f"background must have shape {(height, width, 3)}, "
+                             f"got {background.shape}")
+        image = np.array(background, dtype=np.float64)
+    scale, ox, oy = _transform(width, height, extent)
+    px = np.ascontiguousarray(ox + scale * x[:, :, 0])
+    py = np.ascontiguousarray(oy - scale * x[:, :, 1])
+    r_px = max(radius * scale, 0.75)
+    z_link = 0.5 * (x[:, 1:, 2] + x[:, :-1, 2])
+    lift = np.ascontiguousarray(np.clip((z_link - z_lo) / (z_hi - z_lo), 0.0, 1.0))
+    order = np.argsort(z_link.ravel(), kind="stable")
+    _draw_tubes(px, py, order, r_px, colours, lift, image)
+    if heads:
+        _draw_discs(np.ascontiguousarray(px[:, -1]), np.ascontiguousarray(py[:, -1]),
+                    max(0.8 * r_px, 0.75), np.asarray(HEAD_COLOUR), image)
+    return _to_uint8(image)
+
+
+def background_image(width: int, height: int, extent, dish_radius: float | None = None):
+    """The empty picture (float, in [0, 1]) for ``render_frame(background=...)``."""
+    return _background(check_int("width", width, lo=8, hi=8192),
+                       check_int("height", height, lo=8, hi=8192), _check_extent(extent),
+                       None if dish_radius is None else check_positive("dish_radius", dish_radius))
+
+
+def _check_extent(extent):
+    try:
+        x0, x1, y0, y1 = (float(v) for v in extent)
+    except (TypeError, ValueError):
+        raise ValueError(f"extent must be (x_min, x_max, y_min, y_max), got {extent!r}") from None
+    if not (np.isfinite([x0, x1, y0, y1]).all() and x1 > x0 and y1 > y0):
+        raise ValueError(f"extent must be finite with x_max > x_min, y_max > y_min, got {extent!r}")
+    return (x0, x1, y0, y1)
+
+
+# --- animations -------------------------------------------------------------------------------
+def has_mp4_writer() -> bool:
+    """Whether imageio can write .mp4 here (it needs the ffmpeg of ``imageio-ffmpeg``)."""
+    try:
+        import imageio_ffmpeg
+
+        imageio_ffmpeg.get_ffmpeg_exe()
+    except Exception:
+        return False
+    return True
+
+
+def save_animation(trajectory, path: str | Path, *, fps: float = 20.0, width: int = 320,
+                   height: int = 320, every: int = 1, max_frames: int | None = 400,
+                   progress: bool = False, **render_kwargs) -> Path:
+    """Render a Trajectory to ``path`` (.gif, or .mp4 when an ffmpeg writer is installed).
+
+    Every ``every``-th frame is drawn (further thinned to at most ``max_frames``); the view and
+    the height shading are fixed over the run so that the picture does not jump.
+    """
+    import imageio.v3 as iio
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"path must end in .gif or .mp4, got {path.name!r}")
+    if suffix == ".mp4" and not has_mp4_writer():
+        raise ValueError("path: writing .mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg); "
+                         "use a .gif path instead")
+    fps = check_positive("fps", fps)
+    every = check_int("every", every, lo=1)
+    frames = np.arange(0, len(trajectory), every)
+    if max_frames is not None:
+        max_frames = check_int("max_frames", max_frames, lo=1)
+        if frames.size > max_frames:
+            frames = frames[np.linspace(0, frames.size - 1, max_frames).round().astype(int)]
+    dish = trajectory.dish_radius
+    extent = render_kwargs.pop("extent", None) or view_extent(trajectory.positions, dish)
+    if "z_range" not in render_kwargs:
+        z = trajectory.positions[..., 2]
+        render_kwargs["z_range"] = (float(z.min()), max(float(z.max()), float(z.min()) + 1.0))
+    base = background_image(width, height, extent, dish)
+    iterator = frames
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(frames, desc="video", unit="frame")
+    images = np.stack([render_frame(trajectory.positions[i], dish, width, height, extent=extent,
+                                    background=base, **render_kwargs) for i in iterator])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".gif":
+        iio.imwrite(path, images, extension=".gif", duration=1000.0 / fps, loop=0)
+    else:
+        iio.imwrite(path, images, extension=".mp4", plugin="FFMPEG", fps=fps,
+                    macro_block_size=1)
+    return path
