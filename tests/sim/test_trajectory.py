@@ -96,3 +96,18 @@ def test_bad_input(change, word):
     nan[1, 1, 1, 1] = np.inf
     with pytest.raises(ValueError, match="NaN or inf"):
         Trajectory(np.arange(3.0), nan)
+
+
+@pytest.mark.reference
+def test_reference_run_tangle_curve(reference_dir, tmp_path):
+    """T_c at r = 1.25 h of the stored run at frames 0, 140, 200: 0, 2.39, 2.45 (reference README)."""
+    traj = Trajectory.load(reference_dir / "results" / "worm_sim_output.mat")
+    stats = traj.tangle_stats(frames=[0, 140, 200])
+    assert np.allclose(stats["T_c"], [0.0, 2.39, 2.45], atol=0.02)
+    assert stats["T_f"][-1] == pytest.approx(0.75)
+    assert stats["mean_degree"][-1] == pytest.approx(2.0)
+    assert np.array_equal(stats["time"], traj.times[[0, 140, 200]])
+    # with r = h far lower (README: "stays near 0"; 0.64 here at the last frame)
+    assert traj.tangle_stats(r=0.5, frames=[-1])["T_c"][0] < 0.3 * stats["T_c"][-1]
+    png = traj.plot_tangle(tmp_path / "tc.png", stats=stats)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -241,9 +241,9 @@ class Trajectory:
         out = {name: np.empty(idx.size) for name in ("T_c", "T_f", "mean_degree")}
         for k, i in enumerate(idx):
             stats = topology.tangle_stats(self.positions[i], r)
-            out["T_c"][k] = stats["T_c"]
-            out["T_f"][k] = stats["T_f"]
-            out["mean_degree"][k] = stats["mean_degree"]
+            out["T_c"][k] = stats.total_contact_link
+            out["T_f"][k] = stats.tangled_fraction
+            out["mean_degree"][k] = stats.mean_degree
         out["frame"] = idx
         out["time"] = self.times[idx]
         return out
