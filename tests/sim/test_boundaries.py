@@ -1,0 +1,108 @@
+"""Scenes and walls: soft walls are exact gradients, the dish keeps worms in, free pays nothing."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wormenv.params import preset
+from wormenv.sim import Scene, Simulator
+from wormenv.sim import boundaries as bd
+
+
+def finite_difference(energy_fn, x, eps=1e-6):
+    grad = np.zeros_like(x)
+    for idx in np.ndindex(x.shape):
+        xp, xm = x.copy(), x.copy()
+        xp[idx] += eps
+        xm[idx] -= eps
+        grad[idx] = (energy_fn(xp) - energy_fn(xm)) / (2 * eps)
+    return grad
+
+
+@pytest.mark.parametrize("kernel,arg", [(bd.floor_forces, 0.5), (bd.wall_forces, 3.0)])
+def test_soft_walls_are_exact_gradients(kernel, arg):
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-3.5, 3.5, size=(2, 6, 3))
+    x[..., 2] = rng.uniform(0.0, 1.0, size=(2, 6))
+    k = 800.0
+    forces = np.zeros_like(x)
+    energy = kernel(x, arg, k, forces)
+    assert energy > 0
+
+    def e(y):
+        return kernel(y, arg, k, np.zeros_like(y))
+
+    np.testing.assert_allclose(forces, -finite_difference(e, x), rtol=1e-6, atol=1e-5)
+
+
+def test_projection_is_the_authors_rule():
+    x = np.array([[[4.0, 0.0, 0.2], [0.0, 1.0, 0.7], [0.0, -5.0, 1.0]]])
+    bd.project_floor(x, 0.5, 0.1)
+    bd.project_wall(x, 3.0)
+    np.testing.assert_allclose(x[0, 0], [3.0, 0.0, 0.2 + 0.1 * 0.3])
+    np.testing.assert_allclose(x[0, 1], [0.0, 1.0, 0.7])
+    np.testing.assert_allclose(x[0, 2], [0.0, -3.0, 1.0])
+
+
+def test_scene_validation():
+    with pytest.raises(ValueError, match="kind"):
+        Scene(kind="box")
+    with pytest.raises(ValueError, match="box"):
+        Scene(kind="periodic")
+    with pytest.raises(ValueError, match="dish_radius"):
+        Scene(kind="dish", dish_radius=-1.0)
+    with pytest.raises(ValueError, match="walls"):
+        Scene(walls="hard")
+    with pytest.raises(ValueError, match=r"box\[1\]"):
+        Scene(kind="periodic", box=(10.0, 0.0, 10.0))
+
+
+def _worms_heading_out(radius=46.0):
+    """Four straight radial worms from r = 3 mm out to r = 43 mm, heads outermost."""
+    worm = preset("paper-slow").worm
+    s = np.linspace(3.0, 3.0 + worm.length, worm.n_vertices)
+    worms = []
+    for k, ang in enumerate(np.arange(4) * np.pi / 2):
+        d = np.array([np.cos(ang), np.sin(ang), 0.0])
+        worms.append(s[:, None] * d + [0, 0, 0.8 + 0.2 * k])
+    return np.array(worms), radius
+
+
+@pytest.mark.parametrize("walls", ["soft", "projection"])
+def test_dish_keeps_worms_inside(walls):
+    x0, radius = _worms_heading_out(radius=44.0)
+    params = preset("paper-slow", drive__gamma=1e3, drive__rotational_noise=0.0)
+    sim = Simulator(params, x0, scene=Scene("dish", dish_radius=radius, walls=walls),
+                    fidelity="fast", seed=1)
+    for k in range(4):
+        sim.set_head_command(k, 0.0, params.drive.force)   # straight at the wall
+    worst_r, worst_z = 0.0, np.inf
+    for _ in range(15):
+        sim.step(100)
+        x = sim.positions
+        worst_r = max(worst_r, float(np.hypot(x[..., 0], x[..., 1]).max()))
+        worst_z = min(worst_z, float(x[..., 2].min()))
+    h = params.worm.radius
+    assert worst_r > radius - 1.0                   # the heads did reach the wall
+    # the head pushes with q; a soft wall of stiffness EA / l0 gives way by q l0 / EA << h
+    assert worst_r < radius + 0.2 * h
+    assert worst_z > 0.5 * h
+    assert ("wall" if walls == "soft" else "wall:projection") in sim.active_terms
+
+
+def test_free_scene_has_no_boundary_terms():
+    x0, _ = _worms_heading_out()
+    x0[..., 2] -= 5.0                               # below any floor: fine in free space
+    sim = Simulator(preset("paper-slow"), x0, scene="free", seed=0)
+    assert not any(t.startswith(("wall", "floor")) for t in sim.active_terms)
+    assert "floor" not in sim.energy() and "wall" not in sim.energy()
+    sim.step(5)
+    assert sim.scene.dish_radius is None
+
+
+def test_dish_needs_a_radius_and_worms_inside_it():
+    x0, _ = _worms_heading_out()
+    with pytest.raises(ValueError, match="dish_radius"):
+        Simulator(preset("paper-slow"), x0, scene="dish")
+    with pytest.raises(ValueError, match="outside the dish"):
+        Simulator(preset("paper-slow"), x0, scene=Scene("dish", dish_radius=30.0))

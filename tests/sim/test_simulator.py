@@ -1,0 +1,227 @@
+"""The composed simulator: determinism, checkpoints, physics of the whole, input validation."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wormenv.errors import SimulationUnstable
+from wormenv.params import preset
+from wormenv.sim import Fidelity, Scene, Simulator
+
+QUIET = Fidelity(noise=False, name="quiet")
+
+
+def straight(n_worms=2, spacing=4.0, z=1.0):
+    worm = preset("paper-slow").worm
+    s = np.linspace(-0.5 * worm.length, 0.5 * worm.length, worm.n_vertices)
+    x = np.zeros((n_worms, worm.n_vertices, 3))
+    for w in range(n_worms):
+        x[w, :, 0] = s if w % 2 == 0 else -s
+        x[w, :, 1] = spacing * (w - 0.5 * (n_worms - 1))
+        x[w, :, 2] = z
+    return x
+
+
+def arc(angle=np.pi, z=1.0, worm=None):
+    """One worm bent into a circular arc of total turning ``angle``, at rest length."""
+    worm = preset("paper-slow").worm if worm is None else worm
+    radius = worm.length / angle
+    phi = np.linspace(-angle / 2, angle / 2, worm.n_vertices)
+    chord = 2 * radius * np.sin(angle / (2 * worm.n_edges))    # keeps every edge at l0
+    radius *= worm.edge_length / chord
+    x = np.zeros((1, worm.n_vertices, 3))
+    x[0, :, 0] = radius * np.sin(phi)
+    x[0, :, 1] = radius * np.cos(phi)
+    x[0, :, 2] = z
+    return x
+
+
+def passive(**changes):
+    """paper-slow with the head force off: the only forces are elastic, contact and walls."""
+    return preset("paper-slow", drive__force=0.0, drive__force_noise=0.0, **changes)
+
+
+# --- determinism and checkpoints ------------------------------------------------------------
+def test_same_seed_same_trajectory_other_seed_another():
+    runs = []
+    for seed in (3, 3, 4):
+        sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=seed)
+        sim.step(60)
+        runs.append(sim.positions)
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert not np.array_equal(runs[0], runs[2])
+
+
+def test_checkpoint_round_trip_continues_bit_identically(tmp_path):
+    ref = Simulator.from_preset("paper-slow", ic="8_worms", seed=11)
+    ref.set_head_command(2, 3.0, 20.0)
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=11)
+    sim.set_head_command(2, 3.0, 20.0)
+    # cross a block of pre-drawn noise and a pair-list rebuild after the restore
+    first, second = ref._block - 5, 40
+    ref.step(first + second)
+    sim.step(first)
+    path = sim.save(tmp_path / "state.npz")
+    restored = Simulator.load(path)
+    assert restored.time == sim.time
+    restored.step(second)
+    np.testing.assert_array_equal(restored.positions, ref.positions)
+    np.testing.assert_array_equal(restored.velocities, ref.velocities)
+    for key, value in ref.head_state.items():
+        np.testing.assert_array_equal(restored.head_state[key], value)
+    assert restored.energy() == ref.energy()
+    # the split of step() calls does not matter either
+    sim.step(1)
+    sim.step(second - 1)
+    np.testing.assert_array_equal(sim.positions, ref.positions)
+
+
+# --- physics of the composed model ------------------------------------------------------------
+def test_straight_worm_pulled_along_its_axis_stays_straight():
+    x0 = straight(1, z=2.0)
+    sim = Simulator(passive(), x0, scene="free", fidelity=QUIET, seed=0)
+    # turn off the flips' influence: command a straight pull along the head's axis
+    sim.set_head_command(0, 0.0, 28.0)
+    sim.step(400)
+    x = sim.positions
+    assert x[0, -1, 0] > x0[0, -1, 0] + 1.0                  # it moved along +x
+    np.testing.assert_allclose(x[0, :, 1:], x0[0, :, 1:], atol=1e-9)
+    assert sim.energy()["bending"] < 1e-20
+
+
+def test_bent_worm_relaxes():
+    """A 10 mm worm bent into a half circle straightens, monotonically.
+
+    Its lowest bending mode has omega = (4.73 / L)^2 sqrt(E_b I / rho A) = 18 / s, but the
+    viscous term damps that wavelength at about eta (4.73 / L)^2 / rho = 80 / s: an overdamped
+    creep with an amplitude rate omega^2 / (80 + 11) ~ 3 / s.
+    """
+    params = passive(worm__length=10.0, worm__n_edges=10)
+    sim = Simulator(params, arc(np.pi, worm=params.worm), scene="free", fidelity=QUIET, seed=0)
+    bending = [sim.energy()["bending"]]
+    for _ in range(8):
+        sim.step(500)                                        # 0.19 s
+        bending.append(sim.energy()["bending"])
+    assert np.all(np.diff(bending) < 0)
+    assert bending[-1] < 0.02 * bending[0]
+    rate = -np.log(bending[-1] / bending[4]) / (4 * 500 * sim.dt)
+    assert 2.0 < rate < 12.0                                 # 2 x the amplitude rate
+    x = sim.positions[0]
+    assert np.linalg.norm(x[-1] - x[0]) > 0.99 * params.worm.length   # straight again
+
+
+def test_total_energy_never_rises_without_noise_and_drive():
+    """Elastic + walls + kinetic energy, every step, at a quarter of the paper's dt."""
+    x0 = arc(1.5 * np.pi, z=0.45)                           # slightly into the floor
+    x0[0, :, 0] += 13.0 - x0[0, :, 0].max() + 0.04          # and past the wall at r = 13
+    sim = Simulator(passive(), x0, scene=Scene("dish", dish_radius=13.0),
+                    fidelity=QUIET.replace(dt_factor=0.25), seed=0)
+    energies = [sim.energy()["total"]]
+    terms = sim.energy()
+    assert terms["floor"] > 0 and terms["wall"] > 0
+    for _ in range(800):
+        sim.step()
+        energies.append(sim.energy()["total"])
+    energies = np.array(energies)
+    rises = np.diff(energies)
+    assert rises.max() <= 1e-12 * energies[0], rises.max()
+    assert energies[-1] < 0.7 * energies[0]
+
+
+def test_turning_rate_of_a_free_head_is_alpha():
+    """A lone worm in free space, no noise: its drive direction turns at +-alpha."""
+    params = preset("paper-slow", drive__gamma=1e4)
+    sim = Simulator(params, straight(1), scene="free", fidelity=QUIET, seed=5)
+    th0 = sim.head_state["theta"].copy()
+    sim.step(200)
+    turned = sim.head_state["theta"] - th0
+    np.testing.assert_allclose(np.abs(turned), params.drive.alpha * 200 * sim.dt, rtol=1e-9)
+    d = sim.head_direction
+    np.testing.assert_allclose(d[:, 0], np.cos(sim.head_state["theta"]))
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+
+
+def test_head_command_steers_and_releases():
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=2)
+    sim.set_head_command(0, 0.0, 0.0)
+    state = sim.head_state
+    assert state["controlled"][0] and not state["controlled"][1]
+    assert state["force"][0] == 0.0
+    th = state["theta"][0]
+    sim.step(20)
+    # only rotational noise turns it: sqrt(2 D_R t) ~ 0.3 rad, far from alpha t = 0.06 rad each way
+    sim.release_head_command(0)
+    assert not sim.head_state["controlled"][0]
+    assert sim.head_state["force"][0] == preset("paper-slow").drive.force
+    with pytest.raises(ValueError, match="worm"):
+        sim.set_head_command(8, 0.0, 1.0)
+    with pytest.raises(ValueError, match="force"):
+        sim.set_head_command(0, 0.0, -1.0)
+    with pytest.raises(ValueError, match="turn_rate"):
+        sim.set_head_command(0, float("nan"), 1.0)
+    assert np.isfinite(th)
+
+
+def test_run_returns_a_trajectory():
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=0)
+    traj = sim.run(50 * sim.dt, record_every=10 * sim.dt)
+    assert traj.positions.shape == (6, 8, 42, 3)
+    np.testing.assert_allclose(traj.times, np.arange(6) * 10 * sim.dt)
+    np.testing.assert_array_equal(traj.positions[-1], sim.positions)
+    assert traj.head_state["theta"].shape == (6, 8)
+    assert traj.dish_radius == pytest.approx(35.0)
+    assert np.all(np.isfinite(traj.positions))
+
+
+# --- bad input ------------------------------------------------------------------------------
+def test_bad_input_raises_value_errors_naming_the_parameter():
+    x = straight(2)
+    params = preset("paper-slow")
+    bad = x.copy()
+    bad[0, 3, 1] = np.nan
+    with pytest.raises(ValueError, match="ic"):
+        Simulator(params, bad, scene="free")
+    with pytest.raises(ValueError, match="ic"):
+        Simulator(params, x[:, :, :2], scene="free")
+    with pytest.raises(ValueError, match="ic"):
+        Simulator(params, x[0], scene="free")
+    with pytest.raises(ValueError, match="dt"):
+        Simulator(params.replace(dt=2e-3), x, scene="free")
+    with pytest.raises(ValueError, match="dt"):
+        Simulator(params.replace(dt=-1e-4), x, scene="free")
+    with pytest.raises(ValueError, match="seed"):
+        Simulator(params, x, scene="free", seed="zero")
+    with pytest.raises(ValueError, match="fidelity"):
+        Simulator(params, x, scene="free", fidelity="ultra")
+    with pytest.raises(ValueError, match="params"):
+        Simulator({"dt": 1e-4}, x, scene="free")
+    with pytest.raises(ValueError, match="radius"):
+        preset("paper-slow", worm__radius=0.0)
+    with pytest.raises(ValueError, match="youngs_modulus"):
+        preset("paper-slow", worm__youngs_modulus=-1.0)
+    with pytest.raises(ValueError, match="dt_factor"):
+        Fidelity(dt_factor=0.0)
+    with pytest.raises(ValueError, match="contact_model"):
+        Fidelity(contact_model="soft")
+    with pytest.raises(ValueError, match="n"):
+        Simulator(params, x, scene="free").step(-1)
+
+
+def test_overlapping_initial_worms_are_rejected():
+    x = straight(2, spacing=0.3)
+    with pytest.raises(ValueError, match="overlap"):
+        Simulator(preset("paper-slow"), x, scene="free")
+
+
+def test_blow_up_raises_and_keeps_the_last_good_state():
+    sim = Simulator(passive(), straight(2), scene="free", fidelity=QUIET, seed=0)
+    sim.step(3)
+    good_x, good_v, t = sim.positions, sim.velocities, sim.time
+    sim._v[0, 5, 2] = 1e6                       # a kick no physical step survives
+    kicked_v = sim.velocities
+    with pytest.raises(SimulationUnstable):
+        sim.step()
+    np.testing.assert_array_equal(sim.positions, good_x)
+    np.testing.assert_array_equal(sim.velocities, kicked_v)
+    assert sim.time == t
+    assert np.all(np.isfinite(sim.positions)) and np.all(np.isfinite(good_v))
