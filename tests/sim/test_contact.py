@@ -1,0 +1,192 @@
+"""Contact laws: V(p) and its derivative, exact gradients, the paper model's blind spot."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.sim.test_elastic import fd_gradient, random_worms
+from wormenv.params import WormParams
+from wormenv.sim.contact import (closest_parameters, contact_energy_density,
+                                 contact_force_magnitude, paper_link_contact,
+                                 segment_link_contact, vertex_contact)
+from wormenv.sim.grid import link_pairs, vertex_pairs
+
+P = WormParams()
+K, P0 = P.contact_stiffness, P.contact_stiffening
+
+
+def test_force_magnitude_is_derivative_of_energy_density():
+    for p in np.linspace(0.01, 0.9, 40):
+        step = 1e-6
+        fd = (contact_energy_density(p + step, K, P0)
+              - contact_energy_density(p - step, K, P0)) / (2 * step)
+        assert contact_force_magnitude(p, K, P0) == pytest.approx(fd, rel=1e-7)
+    # the printed polynomial at one point
+    p = 0.3
+    assert contact_energy_density(p, K, P0) == pytest.approx(
+        K / 2 * p ** 2 + K * P0 * (p ** 4 / 4 + p ** 6 / 6 + p ** 8 / 8), rel=1e-14)
+    assert contact_force_magnitude(p, K, P0) == pytest.approx(
+        K * (p + P0 * (p ** 3 + p ** 5 + p ** 7)), rel=1e-14)
+
+
+def test_no_contact_for_non_positive_overlap():
+    for p in (0.0, -1e-12, -0.5, -30.0):
+        assert contact_energy_density(p, K, P0) == 0.0
+        assert contact_force_magnitude(p, K, P0) == 0.0
+    # both vanish continuously at p = 0+
+    assert contact_energy_density(1e-9, K, P0) < 1e-12 * K
+    assert contact_force_magnitude(1e-9, K, P0) < 1e-8 * K
+
+
+def closest_distance_sampled(p0, p1, q0, q1, n=801):
+    s = np.linspace(0, 1, n)
+    a = p0 + s[:, None] * (p1 - p0)
+    b = q0 + s[:, None] * (q1 - q0)
+    return np.min(np.linalg.norm(a[:, None] - b[None], axis=2))
+
+
+def test_closest_points_of_segments():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        p0, p1, q0, q1 = rng.normal(size=(4, 3))
+        if rng.random() < 0.3:                  # (nearly) parallel cases
+            q1 = q0 + (p1 - p0) * rng.uniform(-2, 2) + rng.normal(size=3) * 1e-9
+        if rng.random() < 0.1:                  # a point-like segment
+            q1 = q0.copy()
+        s, t = closest_parameters(*(p0 - q0), *(p1 - p0), *(q1 - q0))
+        assert 0.0 <= s <= 1.0 and 0.0 <= t <= 1.0
+        d = np.linalg.norm(p0 + s * (p1 - p0) - q0 - t * (q1 - q0))
+        # within 1e-6 rad of parallel the middle of the overlap stands in for the minimum
+        assert d <= closest_distance_sampled(p0, p1, q0, q1) + 1e-8
+    # parallel overlapping segments: the middle of the overlap
+    s, t = closest_parameters(0, -1, 0, 2, 0, 0, 2, 0, 0)  # p = [0,2] at y=1, q = [0,2] at y=0
+    assert (s, t) == (0.5, 0.5)
+    s, t = closest_parameters(0, 0, 0, 0, 0, 0, 0, 0, 0)   # two points on top of each other
+    assert math.isfinite(s) and math.isfinite(t)
+
+
+def crumpled_pile(seed, n_worms=4, n_vertices=10, spacing=1.2):
+    """Worms crowded enough that many links (or vertices) overlap (p up to ~0.5)."""
+    rng = np.random.default_rng(seed)
+    return random_worms(rng, n_worms=n_worms, n_vertices=n_vertices, l0=P.edge_length,
+                        bend=0.9, stretch=0.1, spacing=spacing)
+
+
+def contact_energy(kernel, pairs, h_eff):
+    def energy(x):
+        return kernel(x, pairs, K, h_eff, P0, np.zeros_like(x))
+    return energy
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("model", ["segment", "vertex"])
+def test_contact_force_is_minus_energy_gradient(seed, model):
+    x = crumpled_pile(seed, n_worms=4 if model == "segment" else 6,
+                      spacing=1.2 if model == "segment" else 0.4)
+    if model == "segment":
+        kernel, h_eff = segment_link_contact, P.link_contact_radius
+        pairs = link_pairs(x, 2 * h_eff + 1.3 * P.edge_length, 0.0)
+    else:
+        kernel, h_eff = vertex_contact, P.vertex_contact_radius
+        pairs = vertex_pairs(x, 2 * h_eff, 0.0)
+    forces = np.zeros_like(x)
+    energy = kernel(x, pairs, K, h_eff, P0, forces)
+    assert energy > 0 and len(pairs) > 5
+    grad = fd_gradient(contact_energy(kernel, pairs, h_eff), x, step=1e-7)
+    np.testing.assert_allclose(forces, -grad, atol=2e-5 * np.abs(grad).max(), rtol=0)
+    # internal forces: no net force on the whole system
+    np.testing.assert_allclose(forces.sum(axis=(0, 1)), 0.0, atol=1e-9 * np.abs(forces).max())
+
+
+def test_paper_model_matches_its_definition():
+    """Midpoint distance, weight |e_i . e_j|, force along the midpoint line, half per vertex."""
+    x = crumpled_pile(4)
+    h_eff = P.link_contact_radius
+    pairs = link_pairs(x, 2 * h_eff, 0.0)
+    assert len(pairs) > 3
+    forces = np.zeros_like(x)
+    energy = paper_link_contact(x, pairs, K, h_eff, P0, forces)
+    expected_f = np.zeros_like(x)
+    expected_e = 0.0
+    for wa, i, wb, j in pairs:
+        ei, ej = x[wa, i + 1] - x[wa, i], x[wb, j + 1] - x[wb, j]
+        r = 0.5 * (x[wa, i] + x[wa, i + 1]) - 0.5 * (x[wb, j] + x[wb, j + 1])
+        d = np.linalg.norm(r)
+        p = 1 - d / (2 * h_eff)
+        w = abs(ei @ ej)
+        f = w * K * (p + P0 * (p ** 3 + p ** 5 + p ** 7)) * r / d
+        expected_e += 2 * h_eff * w * (K / 2 * p ** 2 + K * P0 * (p ** 4 / 4 + p ** 6 / 6 + p ** 8 / 8))
+        expected_f[wa, i] += f / 2
+        expected_f[wa, i + 1] += f / 2
+        expected_f[wb, j] -= f / 2
+        expected_f[wb, j + 1] -= f / 2
+    assert energy == pytest.approx(expected_e, rel=1e-12)
+    np.testing.assert_allclose(forces, expected_f, rtol=1e-12, atol=1e-9)
+
+
+def crossing_links(gap, angle):
+    """Two 2-vertex 'worms' of one link each, crossing at ``angle`` with their centres ``gap`` apart."""
+    l0 = P.edge_length
+    x = np.zeros((2, 2, 3))
+    x[0, :, 0] = [-l0 / 2, l0 / 2]
+    x[1, 0] = [-l0 / 2 * math.cos(angle), -l0 / 2 * math.sin(angle), gap]
+    x[1, 1] = [l0 / 2 * math.cos(angle), l0 / 2 * math.sin(angle), gap]
+    return x
+
+
+def test_right_angle_crossing_repels_only_in_segment_model():
+    h_eff = P.link_contact_radius
+    pairs = np.array([[0, 0, 1, 0]], dtype=np.int64)
+    for gap in (0.8, 0.3, 0.05):                    # overlaps p = 0.36 ... 0.96
+        fp, fs = np.zeros((2, 2, 3)), np.zeros((2, 2, 3))
+        x = crossing_links(gap, math.pi / 2)
+        paper_link_contact(x, pairs, K, h_eff, P0, fp)
+        segment_link_contact(x, pairs, K, h_eff, P0, fs)
+        push_paper = -fp[0, :, 2].sum()              # downward push on the lower link
+        push_segment = -fs[0, :, 2].sum()
+        assert abs(push_paper) < 1e-9 * push_segment
+        assert push_segment > K * P.edge_length ** 2 * 0.3
+        # nearly aligned links: the two models agree on the normal push
+        x = crossing_links(gap, 1e-3)
+        fp[:], fs[:] = 0, 0
+        paper_link_contact(x, pairs, K, h_eff, P0, fp)
+        segment_link_contact(x, pairs, K, h_eff, P0, fs)
+        assert -fp[0, :, 2].sum() == pytest.approx(-fs[0, :, 2].sum(), rel=1e-3)
+
+
+def test_segment_contact_holds_worms_apart_at_any_angle():
+    """The energy barrier of a link passing through another grows without bound as gap -> 0."""
+    h_eff = P.link_contact_radius
+    pairs = np.array([[0, 0, 1, 0]], dtype=np.int64)
+    for angle in np.linspace(0, math.pi / 2, 7):
+        energies = [segment_link_contact(crossing_links(g, angle), pairs, K, h_eff, P0,
+                                         np.zeros((2, 2, 3))) for g in (1.2, 0.6, 0.2, 0.0)]
+        assert np.all(np.diff(energies) > 0)
+        assert energies[-1] > 1e3 * energies[0]
+
+
+def test_touching_segments_and_point_links_stay_finite():
+    h_eff = P.link_contact_radius
+    pairs = np.array([[0, 0, 1, 0]], dtype=np.int64)
+    cases = [crossing_links(0.0, math.pi / 2),      # exact intersection
+             crossing_links(0.0, 0.0),              # coincident
+             np.zeros((2, 2, 3))]                   # two zero-length links at one point
+    for x in cases:
+        for kernel in (paper_link_contact, segment_link_contact):
+            f = np.zeros_like(x)
+            e = kernel(x, pairs, K, h_eff, P0, f)
+            assert math.isfinite(e) and np.all(np.isfinite(f))
+    f = np.zeros((2, 2, 3))
+    e = vertex_contact(np.zeros((2, 2, 3)), pairs, K, P.vertex_contact_radius, P0, f)
+    assert math.isfinite(e) and np.all(np.isfinite(f))
+
+
+def test_separated_pairs_contribute_nothing():
+    x = crossing_links(2 * P.link_contact_radius + 0.01, 0.3)
+    pairs = np.array([[0, 0, 1, 0]], dtype=np.int64)
+    for kernel in (paper_link_contact, segment_link_contact, vertex_contact):
+        f = np.zeros_like(x)
+        assert kernel(x, pairs, K, P.link_contact_radius, P0, f) == 0.0
+        assert not f.any()

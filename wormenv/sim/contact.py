@@ -1,0 +1,291 @@
+"""Contact between links and between vertices (supplement sec. 2.2.1).
+
+The law is a function of the overlap p = 1 - d / (2 h_eff) of two pieces of worm at distance d:
+
+    V(p) = (K/2) p^2 + K p0 (p^4/4 + p^6/6 + p^8/8)   for p > 0,   0 otherwise,
+    dV/dp = K (p + p0 (p^3 + p^5 + p^7)),
+
+with K the bulk modulus (Pa) and p0 = 100 the stiffening. The continuum force
+f(s) = -int dsigma x'(s) . x'(sigma) dV/dp r_hat, integrated over the two links, puts the force
+w dV/dp along the line between them, with a weight w (mm^2) that is the product of the links'
+arc-length elements. Each pair of the ``(M, 4)`` pair list (``wormenv.sim.grid``) contributes
+the energy 2 h_eff w V(p) (nJ), whose derivative in d is -w dV/dp. The kernels add the forces
+into ``forces`` and return the summed energy.
+
+Three models:
+
+* :func:`paper_link_contact`, as the authors coded it: d is the distance of the link midpoints,
+  w = |e_i . e_j| from the raw edge vectors, the force acts along the midpoint line, half on each
+  end vertex. Two links crossing at right angles have w = 0 and do not repel: worms can pass
+  through one another. The force is the gradient of the energy at fixed w only.
+* :func:`segment_link_contact`: d is the distance of the closest points of the two segments,
+  w = |e_i| |e_j|, the force is split over the end vertices by the closest-point parameters and
+  includes the gradient of w, so it is the exact gradient of the energy and repels at any angle.
+* :func:`vertex_contact`: d is the vertex distance, w = |c_a| |c_b| with c the vertex's chord
+  (the mean of its two edges, the one edge at a worm end); exact gradient as well. The authors
+  weight by |c_a . c_b|; the magnitudes keep the energy exact and the repulsion angle-free.
+
+h_eff is 1.25 h for links and 0.75 h for vertices (``WormParams.link_contact_radius``,
+``vertex_contact_radius``).
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+# Pieces of worm closer than this (mm) have no defined direction between them.
+_TINY = 1e-300
+
+
+@njit(cache=True)
+def contact_energy_density(p, K, p0):
+    """V(p) of sec. 2.2.1 (Pa): (K/2) p^2 + K p0 (p^4/4 + p^6/6 + p^8/8) for p > 0, else 0."""
+    if p <= 0.0:
+        return 0.0
+    p2 = p * p
+    return K * p2 * (0.5 + p0 * p2 * (0.25 + p2 * (1.0 / 6.0 + p2 * 0.125)))
+
+
+@njit(cache=True)
+def contact_force_magnitude(p, K, p0):
+    """dV/dp = K (p + p0 (p^3 + p^5 + p^7)) for p > 0, else 0 (sec. 2.2.1)."""
+    if p <= 0.0:
+        return 0.0
+    p2 = p * p
+    return K * p * (1.0 + p0 * p2 * (1.0 + p2 * (1.0 + p2)))
+
+
+@njit(cache=True)
+def _clamp01(v):
+    return min(1.0, max(0.0, v))
+
+
+@njit(cache=True)
+def closest_parameters(r0, r1, r2, d10, d11, d12, d20, d21, d22):
+    """Parameters (s, t) in [0, 1]^2 of the closest points p0 + s d1 and q0 + t d2 of two segments.
+
+    ``r = p0 - q0``. Parallel segments, whose closest points are not unique, get the middle of
+    their overlap (so the force has no spurious torque); a zero-length segment gets 1/2.
+    """
+    a = d10 * d10 + d11 * d11 + d12 * d12
+    e = d20 * d20 + d21 * d21 + d22 * d22
+    b = d10 * d20 + d11 * d21 + d12 * d22
+    c = d10 * r0 + d11 * r1 + d12 * r2
+    f = d20 * r0 + d21 * r1 + d22 * r2
+    if a <= _TINY and e <= _TINY:
+        return 0.5, 0.5
+    if a <= _TINY:
+        return 0.5, _clamp01(f / e)
+    if e <= _TINY:
+        return _clamp01(-c / a), 0.5
+    denom = a * e - b * b
+    if denom > 1e-12 * a * e:
+        s = _clamp01((b * f - c * e) / denom)
+        t = (b * s + f) / e
+        if t < 0.0:
+            t = 0.0
+            s = _clamp01(-c / a)
+        elif t > 1.0:
+            t = 1.0
+            s = _clamp01((b - c) / a)
+        return s, t
+    # parallel: where q0 and q1 project onto segment 1
+    s_q0 = -c / a
+    s_q1 = (b - c) / a
+    lo = max(0.0, min(s_q0, s_q1))
+    hi = min(1.0, max(s_q0, s_q1))
+    if lo <= hi:
+        s = 0.5 * (lo + hi)
+    elif hi < 0.0:
+        s = 0.0
+    else:
+        s = 1.0
+    return s, _clamp01((f + s * b) / e)
+
+
+@njit(cache=True)
+def paper_link_contact(x, pairs, K, h_eff, p0, forces):
+    """Link-link contact as the authors coded it (sec. 2.2.1; the reference README).
+
+    Energy 2 h_eff |e_i . e_j| V(p) per pair with p from the midpoint distance; force
+    |e_i . e_j| dV/dp along the midpoint line, half on each end vertex of either link.
+    """
+    two_h = 2.0 * h_eff
+    energy = 0.0
+    for q in range(pairs.shape[0]):
+        wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
+        r0 = 0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0])
+        r1 = 0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1])
+        r2 = 0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2])
+        d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        p = 1.0 - d / two_h
+        if p <= 0.0:
+            continue
+        w = abs((x[wa, i + 1, 0] - x[wa, i, 0]) * (x[wb, j + 1, 0] - x[wb, j, 0])
+                + (x[wa, i + 1, 1] - x[wa, i, 1]) * (x[wb, j + 1, 1] - x[wb, j, 1])
+                + (x[wa, i + 1, 2] - x[wa, i, 2]) * (x[wb, j + 1, 2] - x[wb, j, 2]))
+        energy += two_h * w * contact_energy_density(p, K, p0)
+        if d <= _TINY:
+            continue
+        scale = 0.5 * w * contact_force_magnitude(p, K, p0) / d
+        f0 = scale * r0
+        f1 = scale * r1
+        f2 = scale * r2
+        forces[wa, i, 0] += f0
+        forces[wa, i, 1] += f1
+        forces[wa, i, 2] += f2
+        forces[wa, i + 1, 0] += f0
+        forces[wa, i + 1, 1] += f1
+        forces[wa, i + 1, 2] += f2
+        forces[wb, j, 0] -= f0
+        forces[wb, j, 1] -= f1
+        forces[wb, j, 2] -= f2
+        forces[wb, j + 1, 0] -= f0
+        forces[wb, j + 1, 1] -= f1
+        forces[wb, j + 1, 2] -= f2
+    return energy
+
+
+@njit(cache=True)
+def _add_length_gradient(forces, w, lo, hi, scale, c0, c1, c2, length):
+    """forces -= scale * grad |c| for the vector c = x[w, hi] - x[w, lo] (times any factor)."""
+    g = scale / length
+    forces[w, hi, 0] -= g * c0
+    forces[w, hi, 1] -= g * c1
+    forces[w, hi, 2] -= g * c2
+    forces[w, lo, 0] += g * c0
+    forces[w, lo, 1] += g * c1
+    forces[w, lo, 2] += g * c2
+
+
+@njit(cache=True)
+def segment_link_contact(x, pairs, K, h_eff, p0, forces):
+    """Link-link contact between the closest points of the two segments (sec. 2.2.1).
+
+    Energy E = 2 h_eff |e_i| |e_j| V(p) per pair with p = 1 - d / (2 h_eff), d the segment
+    distance. Forces are exactly -grad E: the normal part |e_i| |e_j| dV/dp, shared by the end
+    vertices as (1 - s, s) and (1 - t, t), plus the gradient of the weight along the two edges.
+    """
+    two_h = 2.0 * h_eff
+    energy = 0.0
+    for q in range(pairs.shape[0]):
+        wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
+        d10 = x[wa, i + 1, 0] - x[wa, i, 0]
+        d11 = x[wa, i + 1, 1] - x[wa, i, 1]
+        d12 = x[wa, i + 1, 2] - x[wa, i, 2]
+        d20 = x[wb, j + 1, 0] - x[wb, j, 0]
+        d21 = x[wb, j + 1, 1] - x[wb, j, 1]
+        d22 = x[wb, j + 1, 2] - x[wb, j, 2]
+        q0 = x[wa, i, 0] - x[wb, j, 0]
+        q1 = x[wa, i, 1] - x[wb, j, 1]
+        q2 = x[wa, i, 2] - x[wb, j, 2]
+        s, t = closest_parameters(q0, q1, q2, d10, d11, d12, d20, d21, d22)
+        r0 = q0 + s * d10 - t * d20
+        r1 = q1 + s * d11 - t * d21
+        r2 = q2 + s * d12 - t * d22
+        d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        p = 1.0 - d / two_h
+        if p <= 0.0:
+            continue
+        li = math.sqrt(d10 * d10 + d11 * d11 + d12 * d12)
+        lj = math.sqrt(d20 * d20 + d21 * d21 + d22 * d22)
+        v = contact_energy_density(p, K, p0)
+        energy += two_h * li * lj * v
+        if d > _TINY:
+            n0 = r0 / d
+            n1 = r1 / d
+            n2 = r2 / d
+        else:
+            # touching segments: push apart along the common normal (if there is one)
+            n0 = d11 * d22 - d12 * d21
+            n1 = d12 * d20 - d10 * d22
+            n2 = d10 * d21 - d11 * d20
+            nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            if nn > _TINY:
+                n0 /= nn
+                n1 /= nn
+                n2 /= nn
+        fn = li * lj * contact_force_magnitude(p, K, p0)
+        fa = (1.0 - s) * fn
+        fb = s * fn
+        forces[wa, i, 0] += fa * n0
+        forces[wa, i, 1] += fa * n1
+        forces[wa, i, 2] += fa * n2
+        forces[wa, i + 1, 0] += fb * n0
+        forces[wa, i + 1, 1] += fb * n1
+        forces[wa, i + 1, 2] += fb * n2
+        fa = (1.0 - t) * fn
+        fb = t * fn
+        forces[wb, j, 0] -= fa * n0
+        forces[wb, j, 1] -= fa * n1
+        forces[wb, j, 2] -= fa * n2
+        forces[wb, j + 1, 0] -= fb * n0
+        forces[wb, j + 1, 1] -= fb * n1
+        forces[wb, j + 1, 2] -= fb * n2
+        # d/dx of the weight |e_i| |e_j|: overlapping links would gain by shortening
+        if li > _TINY:
+            _add_length_gradient(forces, wa, i, i + 1, two_h * v * lj, d10, d11, d12, li)
+        if lj > _TINY:
+            _add_length_gradient(forces, wb, j, j + 1, two_h * v * li, d20, d21, d22, lj)
+    return energy
+
+
+@njit(cache=True)
+def _chord_ends(k, n_vertices):
+    """Vertices (lo, hi) and factor of vertex k's chord c_k = factor (x_hi - x_lo)."""
+    if k == 0:
+        return 0, 1, 1.0
+    if k == n_vertices - 1:
+        return k - 1, k, 1.0
+    return k - 1, k + 1, 0.5
+
+
+@njit(cache=True)
+def vertex_contact(x, pairs, K, h_eff, p0, forces):
+    """Vertex-vertex contact (sec. 2.2.1; h_eff = 0.75 h in the fast runs).
+
+    Energy E = 2 h_eff |c_a| |c_b| V(p) per pair, p = 1 - |x_a - x_b| / (2 h_eff), with c the
+    chord of each vertex (mean of its edges; the end edge at a worm end); forces are -grad E.
+    """
+    n_vertices = x.shape[1]
+    two_h = 2.0 * h_eff
+    energy = 0.0
+    for q in range(pairs.shape[0]):
+        wa, a, wb, b = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
+        r0 = x[wa, a, 0] - x[wb, b, 0]
+        r1 = x[wa, a, 1] - x[wb, b, 1]
+        r2 = x[wa, a, 2] - x[wb, b, 2]
+        d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        p = 1.0 - d / two_h
+        if p <= 0.0:
+            continue
+        lo_a, hi_a, fac_a = _chord_ends(a, n_vertices)
+        lo_b, hi_b, fac_b = _chord_ends(b, n_vertices)
+        ca0 = x[wa, hi_a, 0] - x[wa, lo_a, 0]
+        ca1 = x[wa, hi_a, 1] - x[wa, lo_a, 1]
+        ca2 = x[wa, hi_a, 2] - x[wa, lo_a, 2]
+        cb0 = x[wb, hi_b, 0] - x[wb, lo_b, 0]
+        cb1 = x[wb, hi_b, 1] - x[wb, lo_b, 1]
+        cb2 = x[wb, hi_b, 2] - x[wb, lo_b, 2]
+        la = fac_a * math.sqrt(ca0 * ca0 + ca1 * ca1 + ca2 * ca2)
+        lb = fac_b * math.sqrt(cb0 * cb0 + cb1 * cb1 + cb2 * cb2)
+        v = contact_energy_density(p, K, p0)
+        energy += two_h * la * lb * v
+        if d > _TINY:
+            scale = la * lb * contact_force_magnitude(p, K, p0) / d
+            forces[wa, a, 0] += scale * r0
+            forces[wa, a, 1] += scale * r1
+            forces[wa, a, 2] += scale * r2
+            forces[wb, b, 0] -= scale * r0
+            forces[wb, b, 1] -= scale * r1
+            forces[wb, b, 2] -= scale * r2
+        # grad |c_a| = fac^2 (x_hi - x_lo) / |c_a| at x_hi; _add_length_gradient divides by
+        # its last argument, so pass |c_a| / fac^2.
+        if la > _TINY:
+            _add_length_gradient(forces, wa, lo_a, hi_a, two_h * v * lb,
+                                 ca0, ca1, ca2, la / (fac_a * fac_a))
+        if lb > _TINY:
+            _add_length_gradient(forces, wb, lo_b, hi_b, two_h * v * la,
+                                 cb0, cb1, cb2, lb / (fac_b * fac_b))
+    return energy
