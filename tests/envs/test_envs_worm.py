@@ -1,0 +1,148 @@
+"""WormTangle-v0, WormUntangle-v0 and the PettingZoo worm_tangle_v0: API checkers, conventions."""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wormenv  # noqa: F401  (registers the ids)
+from agents import ChiralityGait
+from wormenv.envs import worm_tangle_v0
+from wormenv.envs.worm_tangle import WormTangleEnv
+
+SMALL = {"n_worms": 3, "duration": 0.05}          # a few control steps, three worms
+
+
+def test_gymnasium_and_sb3_checkers():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("WormTangle-v0", **SMALL)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(WormTangleEnv(**SMALL), warn=True)
+
+
+def test_default_env_steps_with_finite_float32_observations():
+    env = gym.make("WormTangle-v0")
+    obs, info = env.reset(seed=1)
+    assert obs.shape == (64,) and obs.dtype == np.float32
+    assert info["total_contact_link"] == 0.0            # straight worms 4.2 mm apart
+    gait = ChiralityGait.for_env(env, 2.0, seed=1)
+    assert gait.template.tolist() == [1.0, 0.0]          # the gait is (+-1, 0) by default
+    for _ in range(5):
+        new, reward, terminated, truncated, info = env.step(gait.act())
+        assert new is not obs and env.observation_space.contains(new)
+        assert type(terminated) is bool and type(truncated) is bool
+        assert isinstance(reward, float) and math.isfinite(reward)
+        terms = [v for k, v in info.items() if k.startswith("reward_")]
+        assert reward == pytest.approx(sum(terms))
+        obs = new
+    assert info["time"] == pytest.approx(5 * env.unwrapped.world.control_dt)
+
+
+def test_seeding_reproduces_and_distinguishes():
+    def rollout(seed):
+        env = WormTangleEnv(**SMALL)
+        out = [env.reset(seed=seed)[0]]
+        for i in range(3):
+            out.append(env.step(np.array([0.5, 0.2 * i], np.float32))[0])
+        return np.array(out)
+
+    a, b, c = rollout(3), rollout(3), rollout(4)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_truncation_only_at_time_limit():
+    env = WormTangleEnv(**SMALL)
+    env.reset(seed=0)
+    n = env.max_steps
+    assert n == math.ceil(0.05 / env.world.control_dt - 1e-9)
+    flags = [env.step(env.action_space.sample())[2:4] for _ in range(n)]
+    assert all(not t and not tr for t, tr in flags[:-1])
+    assert flags[-1] == (False, True)
+
+
+def test_blow_up_terminates_with_flag_and_finite_values():
+    # a head force 1000 q moves the head tens of mm per step: the simulator must raise
+    env = WormTangleEnv(force_max=2.7e4, **SMALL)
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0], np.float32))
+    assert terminated and not truncated and info["unstable"]
+    assert np.all(np.isfinite(obs)) and math.isfinite(reward)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"n_worms": 0}, "n_worms"), ({"gamma": -1.0}, "gamma"), ({"task": "knit"}, "task"),
+    ({"fidelity": "ultra"}, "fidelity"), ({"scene": "box"}, "scene"), ({"ic": "9_worms"}, "ic"),
+    ({"control_dt": 0.0}, "control_dt"), ({"agent": 8}, "agent"), ({"alpha": float("inf")}, "alpha"),
+    ({"success": "some"}, "success"), ({"render_mode": "ansi"}, "render_mode"),
+    ({"colour": "red"}, "colour"), ({"preset": "slow"}, "preset"),
+])
+def test_bad_kwargs_fail_at_make(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        gym.make("WormTangle-v0", **kwargs)
+
+
+def test_untangle_env_starts_tangled():
+    env = gym.make("WormUntangle-v0", duration=0.002)
+    obs, info = env.reset(seed=0)
+    unwrapped = env.unwrapped
+    assert unwrapped.world.n_worms == 21 and unwrapped.config.preset == "paper-fast"
+    assert info["total_contact_link"] > 1.0
+    assert info["own_contact_link"] == max(unwrapped.world.own)   # the most tangled worm
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert math.isfinite(reward) and "reward_success" in info
+    # untangling is rewarded: the topology terms carry the opposite sign of the change
+    assert info["reward_total_contact_link"] * (
+        info["total_contact_link"] - unwrapped.world.previous["total_contact_link"]) <= 0
+
+
+def test_render_rgb_array():
+    env = gym.make("WormTangle-v0", render_mode="rgb_array", width=64, height=48, **SMALL)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 3      # worms drawn on the dish
+
+
+def test_pettingzoo_api_seed_and_render():
+    from pettingzoo.test import parallel_api_test, parallel_seed_test, render_test
+
+    parallel_api_test(worm_tangle_v0.parallel_env(**SMALL), num_cycles=6)
+    parallel_seed_test(lambda: worm_tangle_v0.parallel_env(**SMALL), num_cycles=4)
+    render_test(lambda render_mode=None: worm_tangle_v0.env(render_mode=render_mode, width=32,
+                                                            height=32, **SMALL))
+
+
+def test_pettingzoo_max_cycles():
+    from pettingzoo.test import max_cycles_test
+
+    class Small:
+        @staticmethod
+        def parallel_env(**kw):
+            return worm_tangle_v0.parallel_env(**SMALL, **kw)
+
+        @staticmethod
+        def env(**kw):
+            return worm_tangle_v0.env(**SMALL, **kw)
+
+    max_cycles_test(Small)
+
+
+def test_pettingzoo_team_and_own_reward_terms():
+    env = worm_tangle_v0.parallel_env(n_worms=3, effort_weight=0.1)
+    obs, infos = env.reset(seed=2)
+    assert set(obs) == {"worm_0", "worm_1", "worm_2"}
+    actions = {a: np.array([1.0, 0.0], np.float32) for a in env.agents}
+    actions["worm_1"] = np.array([1.0, 1.0], np.float32)
+    _, rewards, terms, truncs, infos = env.step(actions)
+    team = {a: infos[a]["reward_total_contact_link"] + infos[a]["reward_tangled_fraction"]
+            for a in infos}
+    assert len({round(v, 12) for v in team.values()}) == 1        # shared by every agent
+    assert infos["worm_0"]["reward_effort"] == pytest.approx(-0.1)
+    assert infos["worm_1"]["reward_effort"] == pytest.approx(-0.2)
+    for a, r in rewards.items():
+        assert r == pytest.approx(sum(v for k, v in infos[a].items() if k.startswith("reward_")))

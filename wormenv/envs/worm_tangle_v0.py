@@ -1,0 +1,179 @@
+"""PettingZoo worm_tangle_v0: every worm in the dish is an agent with identical spaces.
+
+    from wormenv.envs import worm_tangle_v0
+    env = worm_tangle_v0.parallel_env(n_worms=8, max_cycles=500)
+    observations, infos = env.reset(seed=0)
+    actions = {agent: env.action_space(agent).sample() for agent in env.agents}
+    observations, rewards, terminations, truncations, infos = env.step(actions)
+
+``parallel_env`` is the native parallel env; ``raw_env`` its AEC form (``parallel_to_aec``) and
+``env`` the AEC form with PettingZoo's order-enforcing checks.
+
+Each agent ``worm_i`` sees the observation table of ``WormTangleEnv`` from its own head and acts
+with the same Box(-1, 1, (2,)) head command. Rewards, per control step, with s = +1 (tangle) or
+-1 (untangle):
+
+    r_i = s (w_c dT_c + w_f dT_f)          shared team term (the same for every agent)
+          + s w_l dC_i - c_e |a_i|^2        per-agent terms (own contact link, effort)
+          + b [success_i]                   untangle only
+
+and every term is in ``infos[agent]``. All agents end together: ``terminations`` on a numerical
+blow-up (``info["unstable"]``) or, in the untangle task, when the tangle graph has no edge left;
+``truncations`` after ``max_cycles`` steps (default: ``duration`` / ``control_dt``, alpha t = 100).
+Arguments are those of ``WormTangleEnv`` (``agent`` excepted) plus ``max_cycles``.
+"""
+from __future__ import annotations
+
+import functools
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import parallel_to_aec, wrappers
+
+from wormenv._validate import check_int
+from wormenv.envs.worm_core import WormEnvConfig, WormWorld, observation_size
+
+RENDER_MODES = ("rgb_array", "human")
+
+
+class WormTangleParallelEnv(ParallelEnv):
+    """Every worm an agent; shared team reward from T_c and T_f plus per-agent terms."""
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 30, "name": "worm_tangle_v0",
+                "is_parallelizable": True}
+
+    def __init__(self, render_mode: str | None = None, max_cycles: int | None = None,
+                 width: int = 256, height: int = 256, **kwargs):
+        if render_mode not in (None, *RENDER_MODES):
+            raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.width = check_int("width", width, 16, 4096)
+        self.height = check_int("height", height, 16, 4096)
+        if "agent" in kwargs:
+            raise ValueError("agent is not an argument of worm_tangle_v0: every worm is an agent")
+        fields = set(WormEnvConfig.__dataclass_fields__) - {"agent"}
+        unknown = sorted(set(kwargs) - fields)
+        if unknown:
+            raise ValueError(f"unknown argument(s) {unknown}; allowed: {sorted(fields)}")
+        self.config = WormEnvConfig(**kwargs)
+        self.world = WormWorld(self.config, "all")
+        self.max_cycles = (self.world.max_steps if max_cycles is None
+                           else check_int("max_cycles", max_cycles, 1, 10 ** 8))
+        self.possible_agents = [f"worm_{i}" for i in range(self.world.n_worms)]
+        self.agents = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        n = observation_size(self.config)
+        self._obs_space = spaces.Box(self.world.low.astype(np.float32),
+                                     self.world.high.astype(np.float32), (n,), np.float32)
+        self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._rng = None
+        self._figure = None
+
+    @functools.lru_cache(maxsize=None)
+    def observation_space(self, agent):
+        return self._obs_space
+
+    @functools.lru_cache(maxsize=None)
+    def action_space(self, agent):
+        return self._act_space
+
+    @property
+    def gait_spec(self) -> dict:
+        return self.world.gait_spec()
+
+    def reset(self, seed=None, options=None):
+        if seed is not None or self._rng is None:
+            self._rng = np.random.default_rng(seed)
+        self.world.reset(self._rng)
+        # every worm is commanded from the first step on; until then it holds the gait
+        self.agents = list(self.possible_agents)
+        self._steps = 0
+        observations = {a: self.world.observe(self._index[a]) for a in self.agents}
+        infos = {a: self._info(self._index[a], None) for a in self.agents}
+        return observations, infos
+
+    def step(self, actions):
+        world = self.world
+        if not self.agents:
+            raise RuntimeError("step() called on a finished episode; call reset()")
+        used = {}
+        for agent in self.agents:
+            i = self._index[agent]
+            # an agent with no action this step keeps the scripted gait's command
+            action = actions.get(agent, world.gait_spec()["action"])
+            used[agent] = world.command(i, action)
+        ok = world.advance()
+        self._steps += 1
+        all_out = ok and self.config.task == "untangle" and not np.any(world.stats.adjacency)
+        terminated = (not ok) or all_out
+        truncated = (not terminated) and self._steps >= self.max_cycles
+        observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
+        for agent in self.agents:
+            i = self._index[agent]
+            terms = world.reward_terms(i, used[agent])
+            if self.config.task == "untangle" and self.config.success == "all":
+                terms["reward_success"] = self.config.success_bonus if all_out else 0.0
+            observations[agent] = world.observe(i)
+            rewards[agent] = float(sum(terms.values()))
+            terminations[agent] = bool(terminated)
+            truncations[agent] = bool(truncated)
+            infos[agent] = self._info(i, terms, success=ok and world.success(i))
+        if terminated or truncated:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _info(self, i, terms, success=False) -> dict:
+        world = self.world
+        info = {"total_contact_link": world.stats.total_contact_link,
+                "tangled_fraction": world.stats.tangled_fraction,
+                "own_contact_link": float(world.own[i]), "mean_degree": world.stats.mean_degree,
+                "time": world.sim.time, "success": bool(success), "unstable": bool(world.unstable)}
+        if terms:
+            info.update(terms)
+        return info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode")
+            return None
+        if self.world.sim is None:
+            raise RuntimeError("call reset() before render()")
+        frame = self.world.render(self.width, self.height)
+        if self.render_mode == "rgb_array":
+            return frame
+        import matplotlib.pyplot as plt
+
+        if self._figure is None:
+            self._figure = plt.figure("worm_tangle_v0")
+            self._image = self._figure.gca().imshow(frame)
+            self._figure.gca().set_axis_off()
+        else:
+            self._image.set_data(frame)
+        plt.pause(1.0 / self.metadata["render_fps"])
+        return None
+
+    def close(self):
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._figure)
+            self._figure = None
+
+
+def parallel_env(**kwargs) -> WormTangleParallelEnv:
+    """The native parallel env (arguments: see the module docstring)."""
+    return WormTangleParallelEnv(**kwargs)
+
+
+def raw_env(**kwargs):
+    """The AEC form of the parallel env, without checks."""
+    return parallel_to_aec(WormTangleParallelEnv(**kwargs))
+
+
+def env(**kwargs):
+    """The AEC env with PettingZoo's order-enforcing wrapper."""
+    return wrappers.OrderEnforcingWrapper(raw_env(**kwargs))
