@@ -101,6 +101,7 @@ def test_bad_input(change, word):
 @pytest.mark.reference
 def test_reference_run_tangle_curve(reference_dir, tmp_path):
     """T_c at r = 1.25 h of the stored run at frames 0, 140, 200: 0, 2.39, 2.45 (reference README)."""
+    pytest.importorskip("wormenv.topology")
     traj = Trajectory.load(reference_dir / "results" / "worm_sim_output.mat")
     stats = traj.tangle_stats(frames=[0, 140, 200])
     assert np.allclose(stats["T_c"], [0.0, 2.39, 2.45], atol=0.02)
