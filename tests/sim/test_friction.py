@@ -1,0 +1,122 @@
+"""Friction of eq. 7a/7b: which vertices couple, and the operator's symmetry and conservation."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.sim.test_elastic import random_worms
+from wormenv.params import WormParams
+from wormenv.sim.friction import (add_friction_forces, friction_laplacian, friction_pairs,
+                                  twist_friction_torques)
+from wormenv.sim.grid import link_pairs
+
+P = WormParams()
+H = P.link_contact_radius
+L0 = P.edge_length
+
+
+def pile(seed, n_worms=6, n_vertices=12):
+    rng = np.random.default_rng(seed)
+    return random_worms(rng, n_worms=n_worms, n_vertices=n_vertices, l0=L0, bend=0.9,
+                        spacing=1.0)
+
+
+def expected_coupling(x, h, l0):
+    """The authors' rule by brute force: vertex pairs (i, j), (i+1, j+1) of links in contact."""
+    n_worms, n = x.shape[:2]
+    mid = 0.5 * (x[:, 1:] + x[:, :-1])
+    coupled = {}
+    for wa in range(n_worms):
+        for i in range(n - 1):
+            for wb in range(wa, n_worms):
+                for j in range(n - 1):
+                    if (wb, j) <= (wa, i) or (wa == wb and j - i <= 1):
+                        continue
+                    if np.linalg.norm(mid[wa, i] - mid[wb, j]) < 2 * h:
+                        for s in (0, 1):
+                            a, b = wa * n + i + s, wb * n + j + s
+                            r2 = np.sum((x[wa, i + s] - x[wb, j + s]) ** 2)
+                            coupled[(a, b)] = l0 ** 2 / r2
+    return coupled
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_coupled_pairs_follow_the_authors_rule(seed):
+    x = pile(seed)
+    pairs = link_pairs(x, 2 * H + 0.3, 0.0)        # a Verlet skin: some pairs not in contact
+    a, b, c = friction_pairs(x, pairs, H, L0)
+    got = {(int(i), int(j)): float(v) for i, j, v in zip(a, b, c)}
+    assert len(got) == len(a), "a vertex pair is listed twice"
+    assert np.all(a < b)
+    want = expected_coupling(x, H, L0)
+    assert len(want) > 10
+    assert got.keys() == want.keys()
+    for key, value in want.items():
+        assert got[key] == pytest.approx(value, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_friction_operator_is_symmetric_psd_and_conserves_momentum(seed):
+    x = pile(seed)
+    n_total = x.shape[0] * x.shape[1]
+    a, b, c = friction_pairs(x, link_pairs(x, 2 * H, 0.0), H, L0)
+    lap = friction_laplacian(a, b, c, n_total).toarray()
+    np.testing.assert_allclose(lap, lap.T, atol=0)
+    eig = np.linalg.eigvalsh(lap)
+    assert eig.min() > -1e-10 * eig.max()
+    assert eig.max() > 0
+    np.testing.assert_allclose(lap.sum(axis=1), 0.0, atol=1e-10 * eig.max())
+
+    # the explicit kernel applies the same operator and dissipates v^T L v
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=x.shape)
+    forces = np.zeros_like(x)
+    zeta_area = P.friction * P.area
+    power = add_friction_forces(v, a, b, c, zeta_area, forces)
+    flat_v = v.reshape(-1, 3)
+    np.testing.assert_allclose(forces.reshape(-1, 3), -zeta_area * lap @ flat_v,
+                               atol=1e-12 * np.abs(forces).max())
+    np.testing.assert_allclose(forces.sum(axis=(0, 1)), 0.0, atol=1e-12 * np.abs(forces).max())
+    assert power == pytest.approx(zeta_area * np.einsum("ac,ab,bc->", flat_v, lap, flat_v),
+                                  rel=1e-10)
+    assert power > 0
+
+    # a uniform translation rubs nothing
+    forces[:] = 0
+    assert add_friction_forces(np.ones_like(x) * [3.0, -1.0, 2.0], a, b, c, zeta_area,
+                               forces) == pytest.approx(0.0, abs=1e-18)
+    assert np.abs(forces).max() < 1e-12
+
+
+def test_coincident_vertices_give_bounded_coefficient():
+    x = np.zeros((2, 2, 3))
+    x[0, 1, 0] = L0
+    x[1] = x[0]                                  # two links on top of each other
+    a, b, c = friction_pairs(x, np.array([[0, 0, 1, 0]], dtype=np.int64), H, L0)
+    assert len(c) == 2 and np.all(np.isfinite(c))
+    assert c.max() == pytest.approx(L0 ** 2 / (0.05 * 2 * H) ** 2)
+
+
+def test_twist_friction_torque():
+    """Two crossing links sliding past one another: the sign and size of eq. 7b's torque."""
+    x = np.zeros((2, 2, 3))
+    x[0, :, 0] = [-L0 / 2, L0 / 2]               # link along x at the origin
+    x[1, :, 1] = [-L0 / 2, L0 / 2]               # link along y ...
+    x[1, :, 2] = 1.0                             # ... above it, midpoints 1 mm apart
+    pairs = np.array([[0, 0, 1, 0]], dtype=np.int64)
+    v = np.zeros_like(x)
+    torques = np.zeros((2, 1))
+    twist_friction_torques(x, v + [1.0, 2.0, -3.0], pairs, H, 2.0, torques)
+    assert np.abs(torques).max() < 1e-15          # common translation: no torque
+    v[1, :, 1] = 0.5                             # upper link slides along y
+    twist_friction_torques(x, v, pairs, H, 2.0, torques)
+    # r = m_0 - m_1 = (0, 0, -1), u = v_0 - v_1 = (0, -0.5, 0): r x u = (-0.5, 0, 0)
+    assert torques[0, 0] == pytest.approx(2.0 * L0 * L0 * -0.5 / 1.0 ** 4)
+    assert torques[1, 0] == pytest.approx(0.0, abs=1e-15)
+    x[1, :, 2] = 2 * H + 0.01                    # out of contact
+    torques[:] = 0
+    twist_friction_torques(x, v, pairs, H, 2.0, torques)
+    assert not torques.any()
+    assert math.isfinite(torques.sum())
