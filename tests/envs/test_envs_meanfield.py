@@ -47,7 +47,7 @@ def test_tracker_matches_brute_force(lattice):
     path = tr.path[:tr.n_path]
     points = lattice_points(lattice, np.abs(path).max() + 2)
     w, d = brute_force_winding(path, points)
-    counted = (d < env.contact_threshold) & (np.abs(w) >= 1.0)
+    counted = (d < env.contact_threshold) & (np.abs(w) >= 1.0 - 1e-9)
     assert info["winding_count"] == np.count_nonzero(counted)
     # every touched obstacle has a slot, and slot values equal the brute-force sums
     slots = tr.obstacle[:tr.n_slots]
@@ -197,3 +197,20 @@ def test_render_rgb_array_and_record_video(tmp_path):
         *_, truncated, _ = env.step(env.action_space.sample())
     env.close()
     assert list(tmp_path.glob("*.mp4"))
+
+
+@pytest.mark.parametrize("lattice", ["square", "triangular"])
+def test_env_count_matches_wormenv_meanfield(lattice):
+    # an independent implementation (ray crossings over the whole path) gives the same count
+    from wormenv.meanfield import tangled_count
+
+    env = MeanFieldTangleEnv(lattice=lattice)
+    for seed in range(5):
+        gait = ChiralityGait.for_env(env, gamma=[0.3, 1.0, 3.0, 10.0, 0.5][seed], seed=seed)
+        env.reset(seed=seed)
+        truncated = False
+        while not truncated:
+            *_, truncated, info = env.step(gait.act())
+        path = env._tracker.path[:env._tracker.n_path]
+        assert info["winding_count"] == tangled_count(path, contact=env.contact_threshold,
+                                                      lattice=lattice)

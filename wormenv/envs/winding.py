@@ -143,7 +143,7 @@ def tangled_count(winding, min_dist, n_slots, r):
     """sum_p Theta(cW_p - 1) of eq. 13 (one sample): obstacles touched (< r) and wound >= 1 turn."""
     count = 0
     for s in range(n_slots):
-        if min_dist[s] < r and abs(winding[s]) >= 1.0:
+        if min_dist[s] < r and abs(winding[s]) >= 1.0 - 1e-9:
             count += 1
     return count
 

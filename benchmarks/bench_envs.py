@@ -1,0 +1,114 @@
+"""Env speed: steps per second with default kwargs on one core, and SB3 SubprocVecEnv scaling.
+
+    python -m benchmarks.bench_envs            # all
+    python -m benchmarks.bench_envs --quick    # fewer steps
+    python -m benchmarks.bench_envs --json out.json
+
+Single-env numbers pin the process to one core (``os.sched_setaffinity``) and step with random
+actions after a warm-up (numba compilation and the first reset are excluded). The scaling
+numbers run ``n_envs`` copies in stable-baselines3's DummyVecEnv (one process) and SubprocVecEnv
+(one process per env, unpinned) and report total env steps per second.
+Targets (issue 5): >= 1000 steps/s for MeanFieldTangle-v0 and >= 200 for WormTangle-v0.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from datetime import datetime, timezone
+
+import gymnasium as gym
+import numpy as np
+
+TARGETS = {"MeanFieldTangle-v0": 1000.0, "WormTangle-v0": 200.0}
+
+
+def make(env_id: str, **kwargs):
+    import wormenv  # noqa: F401  (registers the ids, also in subprocesses)
+
+    return gym.make(env_id, **kwargs)
+
+
+def single_env_rate(env_id: str, steps: int, seed: int = 0) -> dict:
+    """Env steps per second of one env on one core, resets included as they fall."""
+    env = make(env_id)
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    for _ in range(20):                                  # warm-up: compilation, caches
+        env.step(env.action_space.sample())
+    env.reset(seed=seed + 1)
+    resets = 0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        *_, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+            resets += 1
+    elapsed = time.perf_counter() - t0
+    env.close()
+    return {"env": env_id, "steps": steps, "seconds": elapsed, "steps_per_s": steps / elapsed,
+            "resets": resets, "target": TARGETS.get(env_id)}
+
+
+def vec_env_rate(env_id: str, n_envs: int, subproc: bool, steps: int) -> float:
+    """Total env steps per second of n_envs copies in a DummyVecEnv or SubprocVecEnv."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    venv = make_vec_env(make, n_envs=n_envs, seed=0,
+                        vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
+                        env_kwargs={"env_id": env_id})
+    venv.reset()
+    rng = np.random.default_rng(0)
+    shape = (n_envs,) + venv.action_space.shape
+    for _ in range(10):
+        venv.step(rng.uniform(-1, 1, shape).astype(np.float32))
+    t0 = time.perf_counter()
+    rounds = max(1, steps // n_envs)
+    for _ in range(rounds):
+        venv.step(rng.uniform(-1, 1, shape).astype(np.float32))
+    elapsed = time.perf_counter() - t0
+    venv.close()
+    return rounds * n_envs / elapsed
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--json", help="write the numbers here")
+    args = parser.parse_args(argv)
+    n_mf, n_worm = (5000, 300) if args.quick else (30000, 2000)
+    cores = sorted(os.sched_getaffinity(0))
+    report = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+              "machine": f"{platform.node()}, {os.cpu_count()} cores, {platform.processor()}",
+              "single": [], "scaling": []}
+
+    os.sched_setaffinity(0, {cores[0]})
+    for env_id, n in (("MeanFieldTangle-v0", n_mf), ("WormTangle-v0", n_worm)):
+        r = single_env_rate(env_id, n)
+        report["single"].append(r)
+        ok = "meets" if r["steps_per_s"] >= r["target"] else "MISSES"
+        print(f"{env_id:<20} {r['steps_per_s']:9.0f} steps/s on one core "
+              f"({ok} the target {r['target']:.0f})", flush=True)
+    os.sched_setaffinity(0, set(cores))
+
+    n_envs = min(2, len(cores))
+    for env_id, n in (("MeanFieldTangle-v0", n_mf), ("WormTangle-v0", n_worm)):
+        dummy1 = vec_env_rate(env_id, 1, False, n)
+        dummy = vec_env_rate(env_id, n_envs, False, n)
+        sub = vec_env_rate(env_id, n_envs, True, n)
+        report["scaling"].append({"env": env_id, "n_envs": n_envs, "dummy_1": dummy1,
+                                  "dummy": dummy, "subproc": sub, "speedup": sub / dummy1})
+        print(f"{env_id:<20} DummyVecEnv x1 {dummy1:8.0f}, x{n_envs} {dummy:8.0f}, "
+              f"SubprocVecEnv x{n_envs} {sub:8.0f} steps/s (x{sub / dummy1:.2f} over one env)",
+              flush=True)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(report, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
