@@ -1,0 +1,136 @@
+"""Tangle measures of N curves: T_c, <d>, T_f, clusters (sec. 2.1.3, 3) and T_L, T_sW, T_W (4.1).
+
+``tangle_stats`` computes the contact part eagerly (broadphase, then Lk only for touching
+pairs: that is all T_c, <d>, T_f and the clusters need) and the parts that need every pair's Lk
+or every curve's writhe lazily, on first access, so that a controller calling it every step
+pays only for what it reads.
+"""
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from wormenv._validate import check_positive
+from wormenv.params import WormParams
+from wormenv.topology.contact import contact_link_from_pairs, touching_pairs
+from wormenv.topology.curves import pack_curves
+from wormenv.topology.linking import _link_pairs
+
+#: C_ij at or above this is an edge of the tangle graph (A_ij = 1).
+ADJACENCY_THRESHOLD = 0.5
+#: Components of the tangle graph with at least this many worms count as tangled (eq. 19).
+TANGLED_CLUSTER_SIZE = 3
+
+
+def default_radius() -> float:
+    """Tube radius r for worms: h_eff = 1.25 h of the link-link contact (0.625 mm)."""
+    return WormParams().link_contact_radius
+
+
+class TangleStats:
+    """The tangle measures of one configuration of N curves at tube radius r.
+
+    Eager: ``contact_link`` (C, eq. 2), ``adjacency`` (A), ``total_contact_link`` (T_c,
+    eq. 3), ``mean_degree`` (<d>, eq. 4), ``tangled_fraction`` (T_f, eq. 19 with its 1/N),
+    ``clusters`` (the tangle graph's connected components, largest first) and ``labels``.
+    Lazy: ``linking`` (every Lk, writhe on the diagonal), ``absolute_link_per_worm`` (T_L),
+    ``writhe`` (per curve), ``writhe_per_worm`` (T_sW) and ``absolute_writhe_per_worm`` (T_W).
+    """
+
+    def __init__(self, flat: np.ndarray, offsets: np.ndarray, radius: float):
+        self._flat = flat
+        self._offsets = offsets
+        self.radius = radius
+        self.n_worms = n = len(offsets) - 1
+        self.touching = touching_pairs(flat, offsets, radius)
+        self.touching_links = np.empty(len(self.touching))
+        _link_pairs(flat, offsets, self.touching, self.touching_links)
+        self.contact_link = contact_link_from_pairs(n, self.touching, self.touching_links)
+        self.adjacency = (self.contact_link >= ADJACENCY_THRESHOLD).astype(np.int8)
+        self.total_contact_link = float(self.contact_link.sum() / n)
+        self.mean_degree = float(self.adjacency.sum() / n)
+        edges = self.touching[np.abs(self.touching_links) >= ADJACENCY_THRESHOLD]
+        graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+        n_components, self.labels = connected_components(graph, directed=False)
+        sizes = np.bincount(self.labels, minlength=n_components)
+        order = np.argsort(-sizes, kind="stable")
+        self.clusters = [np.flatnonzero(self.labels == c) for c in order]
+        self.tangled_fraction = float(sizes[sizes >= TANGLED_CLUSTER_SIZE].sum() / n)
+
+    @cached_property
+    def linking(self) -> np.ndarray:
+        """N x N: Lk_ij off the diagonal, Wr_i on it (every pair, not only touching ones)."""
+        n = self.n_worms
+        iu, ju = np.triu_indices(n)
+        pairs = np.ascontiguousarray(np.stack([iu, ju], axis=1), dtype=np.int64)
+        values = np.empty(len(pairs))
+        _link_pairs(self._flat, self._offsets, pairs, values)
+        lk = np.zeros((n, n))
+        lk[iu, ju] = values
+        lk[ju, iu] = values
+        return lk
+
+    @cached_property
+    def writhe(self) -> np.ndarray:
+        """Wr of each curve (sec. 4.1)."""
+        if "linking" in self.__dict__:
+            return np.diag(self.linking).copy()
+        n = self.n_worms
+        pairs = np.repeat(np.arange(n, dtype=np.int64)[:, None], 2, axis=1)
+        values = np.empty(n)
+        _link_pairs(self._flat, self._offsets, pairs, values)
+        return values
+
+    @property
+    def absolute_link_per_worm(self) -> float:
+        """T_L = (1/N) sum_{i != j} |Lk_ij| (sec. 4.1)."""
+        lk = np.abs(self.linking)
+        return float((lk.sum() - np.trace(lk)) / self.n_worms)
+
+    @property
+    def writhe_per_worm(self) -> float:
+        """T_sW = (1/N) sum_i Wr_i (signed)."""
+        return float(self.writhe.mean())
+
+    @property
+    def absolute_writhe_per_worm(self) -> float:
+        """T_W = (1/N) sum_i |Wr_i|."""
+        return float(np.abs(self.writhe).mean())
+
+    @property
+    def largest_cluster(self) -> int:
+        return int(len(self.clusters[0]))
+
+    def as_dict(self, *, full: bool = False) -> dict:
+        """The scalar measures (with ``full`` also T_L, T_sW, T_W, which cost every pair's Lk)."""
+        out = {"n_worms": self.n_worms, "radius": self.radius,
+               "total_contact_link": self.total_contact_link, "mean_degree": self.mean_degree,
+               "tangled_fraction": self.tangled_fraction, "largest_cluster": self.largest_cluster,
+               "touching_pairs": int(len(self.touching))}
+        if full:
+            out.update(absolute_link_per_worm=self.absolute_link_per_worm,
+                       writhe_per_worm=self.writhe_per_worm,
+                       absolute_writhe_per_worm=self.absolute_writhe_per_worm)
+        return out
+
+    def __repr__(self) -> str:
+        return (f"TangleStats(N={self.n_worms}, r={self.radius:g}, T_c={self.total_contact_link:.4g}, "
+                f"<d>={self.mean_degree:.4g}, T_f={self.tangled_fraction:.4g}, "
+                f"largest cluster={self.largest_cluster})")
+
+
+def tangle_stats(curves, r: float | None = None) -> TangleStats:
+    """Tangle measures of N curves (a list of (n_i, 3) arrays or one (N, n, 3) array) at tube
+    radius r (default: ``default_radius()``, 1.25 h = 0.625 mm for worms).
+
+    >>> import numpy as np
+    >>> worms = np.zeros((3, 42, 3)); worms[:, :, 0] = np.arange(42); worms[:, :, 1] = [[0], [3], [6]]
+    >>> tangle_stats(worms).total_contact_link
+    0.0
+    """
+    r = default_radius() if r is None else check_positive("r", r)
+    flat, offsets = pack_curves("curves", curves)
+    return TangleStats(flat, offsets, r)
