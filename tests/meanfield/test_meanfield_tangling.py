@@ -1,0 +1,113 @@
+"""The tangling index (eq. 13) and the phase diagram: the supplement's gait points and T* = 2."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wormenv.meanfield.tangling import (CRITICAL_TANGLING_INDEX, GAIT_POINTS,
+                                        default_time_step, phase_diagram, tangled_counts,
+                                        tangling_index)
+
+
+@pytest.mark.parametrize("gamma,loop,tangles", GAIT_POINTS)
+def test_eight_gait_points_fall_on_the_right_side_of_t_star(gamma, loop, tangles):
+    """Sec. 2.5 / Fig. S10A: the simulated tangling gaits have T > 2, the untangling ones
+    T < 2, each by more than 2.5 standard errors."""
+    mean, sem = tangling_index(gamma, loop, n_traj=4000, seed=2023)
+    margin = (mean - CRITICAL_TANGLING_INDEX) * (1 if tangles else -1)
+    assert margin > 2.5 * sem, (gamma, loop, mean, sem)
+
+
+@pytest.mark.parametrize("loop", [1.0, 2.0, 3.0])
+def test_t_star_line_crosses_between_gamma_0p3_and_0p75(loop):
+    """Sec. 2.4 / DESIGN: for R in 1-3 the T = 2 line lies at gamma ~ 0.3-0.75."""
+    low = tangling_index(0.3, loop, n_traj=12000, seed=1)
+    high = tangling_index(0.75, loop, n_traj=12000, seed=2)
+    assert low.mean + 3 * low.sem < CRITICAL_TANGLING_INDEX < high.mean - 3 * high.sem
+
+
+def test_square_and_triangular_lattices_give_the_same_structure():
+    """Fig. S7A,B: same tangled / untangled split at gaits away from the line, T rising with
+    gamma on both, and critical gammas within a factor 2. Both lattices have nearest-neighbour
+    spacing l, so the triangular one is 2/sqrt(3) denser and its line sits at lower gamma."""
+    gammas = [0.05, 0.15, 0.45, 1.35, 4.0]
+    loops = [1.5, 3.0]
+    sq = phase_diagram(gammas, loops, n_traj=600, seed=4, jobs=1)
+    tri = phase_diagram(gammas, loops, n_traj=600, seed=4, jobs=1, lattice="triangular")
+    for d in (sq, tri):
+        assert np.all(np.diff(d.mean, axis=1) > 0)               # more chirality, more tangle
+        assert np.all(d.mean[:, 0] < 2) and np.all(d.mean[:, -1] > 2)
+    ratio = sq.critical_gamma() / tri.critical_gamma()
+    assert np.all(np.isfinite(ratio)) and np.all((ratio > 1.0) & (ratio < 2.0)), ratio
+
+
+@pytest.mark.parametrize("noise,contact", [(0.2, 1 / 3), (0.8, 1 / 3), (0.4, 0.25),
+                                           (0.4, 0.45)])
+def test_noise_and_contact_change_the_diagram_weakly(noise, contact):
+    """Fig. S6: halving or doubling D_R / alpha, or moving r / l to 1/4 or 0.45, keeps the
+    gaits far from the line on their side and the critical gamma at R = 2 in [0.15, 1.5]."""
+    d = phase_diagram([0.05, 0.15, 0.45, 1.35, 4.0], [2.0], noise=noise, contact=contact,
+                      n_traj=600, seed=8, jobs=1)
+    assert d.mean[0, 0] < 2 < d.mean[0, -1]
+    assert 0.15 < d.critical_gamma()[0] < 1.5
+
+
+def test_larger_contact_never_lowers_the_count():
+    """Same seed and dt (r >= 1/3 keeps dt): a larger r adds contacts, never removes windings."""
+    a = tangled_counts(0.6, 1.5, contact=1 / 3, n_traj=400, seed=3)
+    b = tangled_counts(0.6, 1.5, contact=0.45, n_traj=400, seed=3)
+    assert np.all(b >= a) and b.sum() > a.sum()
+
+
+def test_noise_free_straight_motion_never_tangles():
+    """R = 50: in t = L / v the head turns by 0.5 rad and cannot wind about any point."""
+    assert tangling_index(1e4, 50.0, noise=0.0, n_traj=50, seed=0).mean == 0.0
+
+
+def test_converged_in_dt():
+    """Halving dt moves T by less than 4 combined standard errors (the default is converged)."""
+    for gamma, loop in ((2.0, 1.0), (0.5, 1.5)):
+        a = tangling_index(gamma, loop, n_traj=3000, seed=6)
+        b = tangling_index(gamma, loop, n_traj=3000, seed=7,
+                           dt=default_time_step(loop) / 2)
+        assert abs(a.mean - b.mean) < 4 * math.hypot(a.sem, b.sem)
+
+
+def test_one_seed_one_diagram_for_any_number_of_workers():
+    g, r = [0.2, 1.0, 3.0], [1.0, 2.5]
+    one = phase_diagram(g, r, n_traj=300, seed=77, jobs=1)
+    two = phase_diagram(g, r, n_traj=300, seed=77, jobs=2)
+    np.testing.assert_array_equal(one.mean, two.mean)
+    np.testing.assert_array_equal(one.sem, two.sem)
+    child = np.random.SeedSequence(77).spawn(6)[1 * 3 + 2]
+    assert tangling_index(3.0, 2.5, n_traj=300, seed=child).mean == one.mean[1, 2]
+    other = phase_diagram(g, r, n_traj=300, seed=78, jobs=1)
+    assert not np.array_equal(one.mean, other.mean)
+    assert np.all(np.isfinite(one.mean)) and np.all(one.sem > 0)
+
+
+@pytest.mark.parametrize("kwargs,name", [
+    (dict(gamma=0.0), "gamma"), (dict(gamma=-2.0), "gamma"), (dict(gamma=math.nan), "gamma"),
+    (dict(loop_number=0.0), "loop_number"), (dict(noise=-1.0), "noise"),
+    (dict(contact=0.0), "contact"), (dict(length=-1.0), "length"),
+    (dict(lattice="hex"), "lattice"), (dict(n_traj=1), "n_traj"), (dict(dt=100.0), "dt"),
+    (dict(seed=1.5), "seed"), (dict(loop_number=1e-6), "steps"),
+])
+def test_bad_input_raises(kwargs, name):
+    args = dict(gamma=1.0, loop_number=1.0, n_traj=10, seed=0)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=name):
+        tangling_index(args.pop("gamma"), args.pop("loop_number"), **args)
+
+
+def test_phase_diagram_bad_axes():
+    with pytest.raises(ValueError, match="gammas"):
+        phase_diagram([], [1.0], n_traj=10)
+    with pytest.raises(ValueError, match="gammas"):
+        phase_diagram([0.0, 1.0], [1.0], n_traj=10)
+    with pytest.raises(ValueError, match="loop_numbers"):
+        phase_diagram([1.0], [np.nan], n_traj=10)
+    with pytest.raises(ValueError, match="jobs"):
+        phase_diagram([1.0], [1.0], n_traj=10, jobs=0)
