@@ -161,3 +161,45 @@ def test_random_worms_that_do_not_fit_raise():
         random_worms(40, 25.0, rng=np.random.default_rng(0), max_tries=200)
     with pytest.raises(ValueError, match="rng"):
         random_worms(3, 30.0)
+
+
+def test_tangled_blob_is_one_touching_tangled_cluster():
+    pytest.importorskip("wormenv.topology")
+    from wormenv.sim.initial import tangled_blob
+    from wormenv.topology import tangle_stats
+
+    worm = WormParams()
+    blob = tangled_blob(5, worm, np.random.default_rng(1), t_alpha=15.0)
+    x = blob.positions
+    assert x.shape == (5, 42, 3) and np.all(np.isfinite(x))
+    assert blob.dish_radius == pytest.approx(225.0)
+    assert np.allclose(x[..., :2].reshape(-1, 2).mean(axis=0), 0.0, atol=1e-9)
+    # connected: with vertices, two links within 2 h_eff have vertices within 2 h_eff + l0
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    pairs = cKDTree(x.reshape(-1, 3)).query_pairs(2 * worm.link_contact_radius + worm.edge_length,
+                                                  output_type="ndarray") // x.shape[1]
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(5, 5))
+    assert connected_components(graph, directed=False)[0] == 1
+    # entangled, not merely touching, and the worms are still worms (edge strain small)
+    assert tangle_stats(x).total_contact_link > 0.5
+    strain = np.linalg.norm(np.diff(x, axis=1), axis=2) / worm.edge_length - 1
+    assert np.abs(strain).mean() < 0.05
+    with pytest.raises(ValueError, match="n_worms"):
+        tangled_blob(1, worm, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="oversample"):
+        tangled_blob(5, worm, np.random.default_rng(0), oversample=0.5)
+
+
+def test_tangled_reference_falls_back_to_a_generated_blob(monkeypatch, tmp_path):
+    """Without ../shared the 21-worm tangle is generated (the generator is checked above)."""
+    import wormenv.sim.initial as initial
+
+    calls = []
+    monkeypatch.setenv("WORMENV_SHARED", str(tmp_path))
+    monkeypatch.setattr(initial, "tangled_blob",
+                        lambda n, worm, rng, name: calls.append((n, worm, name)) or "blob")
+    assert initial.named_initial_condition("21_worms_tangled_IC") == "blob"
+    assert calls[0][0] == 21 and calls[0][2] == "21_worms_tangled_IC"

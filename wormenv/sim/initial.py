@@ -401,6 +401,89 @@ def _subdivide(curve: np.ndarray, sub: int) -> np.ndarray:
 
 # --- a tangled blob ---------------------------------------------------------------------------
 def tangled_blob(n_worms: int, worm_params: WormParams | None = None,
-                 rng: np.random.Generator | None = None, **kwargs) -> InitialCondition:
-    """A tangle made by simulating a tangling gait in a tight dish (needs the Simulator)."""
-    raise NotImplementedError("tangled_blob needs wormenv.sim.Simulator, which is not there yet")
+                 rng: np.random.Generator | None = None, *, params=None, gamma: float = 2.0,
+                 t_alpha: float = 120.0, oversample: float = 1.5, spacing: float | None = None,
+                 fidelity=None, rounds: int = 3, radius: float | None = None,
+                 release_radius: float = 135.0 * SIM_LENGTH_MM,
+                 name: str = "tangled_blob") -> InitialCondition:
+    """A tangle made by simulating a tangling gait in a tight dish and keeping the touching cluster.
+
+    ``ceil(oversample * n_worms)`` straight worms start in a block at ``spacing`` (default the
+    tight reference spacing, 1.5 simulation units = 2.5 mm) in a dish that just encloses it, as in
+    ``30_worms_tight``; they run the scripted head gait with chirality number ``gamma`` (2: a
+    tangling gait, supplement sec. 2.3-2.5) for ``t_alpha`` / alpha seconds under ``params``
+    (default ``paper-slow``, with ``worm_params``). Worms touch where their tubes of ``radius``
+    (default h_eff = 1.25 h) come within 2 r; from the largest connected cluster of touching worms
+    we keep ``n_worms``, grown breadth-first from its best connected worm so that the blob stays
+    connected. If the cluster is too small the run goes on, up to ``rounds`` times.
+
+    ``fidelity`` defaults to ``fast`` at half its time step: the dense block at full step blew
+    up (SimulationUnstable) for 21 worms with both ``fast`` and ``paper`` (2026-12-12). A
+    21-worm blob takes about 30 s on one core; at r = 1.25 h its T_c is about 6, at r = h about
+    0.6, like the authors' ``21_worms_tangled_IC`` (5.8 and 0.58).
+
+    The blob is returned centred on the z axis with ``dish_radius`` = ``release_radius`` (default
+    that of the authors' ``21_worms_tangled_IC``, 225 mm: effectively unconfined).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    from wormenv.params import preset
+    from wormenv.sim import Simulator
+    from wormenv.topology import pair_distances
+
+    worm = WormParams() if worm_params is None else worm_params
+    if not isinstance(worm, WormParams):
+        raise ValueError(f"worm_params must be a WormParams, got {type(worm).__name__}")
+    n_worms = check_int("n_worms", n_worms, lo=2, hi=10_000)
+    if rng is None or not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    t_alpha = check_positive("t_alpha", t_alpha)
+    oversample = check_finite("oversample", oversample)
+    if not 1.0 <= oversample <= 10.0:
+        raise ValueError(f"oversample must lie in [1, 10], got {oversample!r}")
+    rounds = check_int("rounds", rounds, lo=1, hi=100)
+    release_radius = check_positive("release_radius", release_radius)
+    spacing = 1.5 * SIM_LENGTH_MM if spacing is None else check_positive("spacing", spacing)
+    radius = worm.link_contact_radius if radius is None else check_positive("radius", radius)
+    if params is None:
+        params = preset("paper-slow")
+    if fidelity is None:
+        from dataclasses import replace
+
+        from wormenv.sim import FIDELITY_PRESETS
+
+        fidelity = replace(FIDELITY_PRESETS["fast"], dt_factor=0.5, name="fast-half-dt")
+    params = params.replace(worm=worm, drive__gamma=check_positive("gamma", gamma))
+
+    n_start = int(math.ceil(oversample * n_worms))
+    block = straight_worms(n_start, spacing, None, worm, rng=rng)
+    reach = float(np.max(np.hypot(block.positions[..., 0], block.positions[..., 1])))
+    start = InitialCondition(block.positions, reach + 2.0 * worm.radius, f"{name}:start")
+    sim = Simulator(params, start, scene="dish", fidelity=fidelity, seed=rng)
+    for _ in range(rounds):
+        sim.step(max(1, int(round(t_alpha / params.drive.alpha / sim.dt))))
+        x = sim.positions
+        pairs, _ = pair_distances(x, 2.0 * radius)
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])) if len(pairs) else
+                           (np.zeros(0), (np.zeros(0, int), np.zeros(0, int))),
+                           shape=(n_start, n_start)).tocsr()
+        graph = graph + graph.T
+        _, labels = connected_components(graph, directed=False)
+        largest = np.bincount(labels).argmax()
+        members = np.flatnonzero(labels == largest)
+        if members.size >= n_worms:
+            break
+    else:
+        raise ValueError(f"n_worms={n_worms}: the largest touching cluster after {rounds} rounds "
+                         f"of t_alpha={t_alpha:g} has {members.size} worms; raise oversample, "
+                         f"t_alpha or rounds")
+    degree = np.asarray(graph.sum(axis=1)).ravel()
+    root = members[np.argmax(degree[members])]
+    order = breadth_first_order(graph, root, directed=False, return_predecessors=False)
+    keep = np.sort(order[:n_worms])
+    blob = x[keep]
+    blob[..., :2] -= blob[..., :2].reshape(-1, 2).mean(axis=0)
+    if np.max(np.hypot(blob[..., 0], blob[..., 1])) > release_radius:
+        raise ValueError(f"release_radius={release_radius:.4g} mm does not hold the blob")
+    return InitialCondition(blob, release_radius, name)
