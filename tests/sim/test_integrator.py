@@ -63,7 +63,7 @@ def test_pcg_solves_the_coupled_system(setup, scale):
     rhs = rng.normal(size=(n_worms, 12, 3))
     x = np.zeros_like(rhs)
     iters = it.pcg_solve(d.diag, d.off, fa, fb, coef, scale, rhs, x, 1e-12, 500, False,
-                         np.zeros((4,) + rhs.shape), np.zeros((n_worms, 12)), np.zeros((2, 12)))
+                         np.zeros((4,) + rhs.shape), np.zeros((n_worms, 12)), np.zeros((2, n_worms, 12)))
     assert iters > 0
     A = dense_system(d, n_worms, fa, fb, coef, scale)
     expected = np.linalg.solve(A, rhs.reshape(-1, 3))

@@ -130,37 +130,55 @@ def thomas_factor(diag, off):
 
 @njit(cache=True)
 def tridiagonal_solve(c_prime, inv_denom, off, rhs, out):
-    """Solve the factored per-worm tridiagonal system for every worm and coordinate."""
+    """Solve the factored per-worm tridiagonal system for every worm and coordinate.
+
+    The three coordinates run in one loop: three independent recurrences instead of one keeps
+    the processor busy while each waits on the previous vertex.
+    """
     n_worms, n = rhs.shape[0], rhs.shape[1]
     for w in range(n_worms):
-        for c in range(3):
-            out[w, 0, c] = rhs[w, 0, c] * inv_denom[0]
-            for k in range(1, n):
-                out[w, k, c] = (rhs[w, k, c] - off[k - 1] * out[w, k - 1, c]) * inv_denom[k]
-            for k in range(n - 2, -1, -1):
-                out[w, k, c] -= c_prime[k] * out[w, k + 1, c]
+        i0 = inv_denom[0]
+        y0 = rhs[w, 0, 0] * i0
+        y1 = rhs[w, 0, 1] * i0
+        y2 = rhs[w, 0, 2] * i0
+        out[w, 0, 0] = y0
+        out[w, 0, 1] = y1
+        out[w, 0, 2] = y2
+        for k in range(1, n):
+            o = off[k - 1]
+            ik = inv_denom[k]
+            y0 = (rhs[w, k, 0] - o * y0) * ik
+            y1 = (rhs[w, k, 1] - o * y1) * ik
+            y2 = (rhs[w, k, 2] - o * y2) * ik
+            out[w, k, 0] = y0
+            out[w, k, 1] = y1
+            out[w, k, 2] = y2
+        for k in range(n - 2, -1, -1):
+            cp = c_prime[k]
+            y0 = out[w, k, 0] - cp * y0
+            y1 = out[w, k, 1] - cp * y1
+            y2 = out[w, k, 2] - cp * y2
+            out[w, k, 0] = y0
+            out[w, k, 1] = y1
+            out[w, k, 2] = y2
 
 
 @njit(cache=True)
-def tridiagonal_solve_diag(diag, off, rhs, out, scratch):
-    """Solve with a per-worm diagonal ``diag`` (N, n) and shared ``off``: Thomas, refactored.
-
-    ``scratch`` (2, n) holds c' and 1 / denominator of the worm being solved.
-    """
-    n_worms, n = rhs.shape[0], rhs.shape[1]
-    cp = scratch[0]
-    inv = scratch[1]
+def factor_per_worm(diag, off, c_prime, inv_denom):
+    """Thomas factorisation of each worm's tridiagonal (diagonal ``diag[w]``, shared ``off``)."""
+    n_worms, n = diag.shape[0], diag.shape[1]
     for w in range(n_worms):
-        inv[0] = 1.0 / diag[w, 0]
+        inv_denom[w, 0] = 1.0 / diag[w, 0]
         for k in range(n - 1):
-            cp[k] = off[k] * inv[k]
-            inv[k + 1] = 1.0 / (diag[w, k + 1] - off[k] * cp[k])
-        for c in range(3):
-            out[w, 0, c] = rhs[w, 0, c] * inv[0]
-            for k in range(1, n):
-                out[w, k, c] = (rhs[w, k, c] - off[k - 1] * out[w, k - 1, c]) * inv[k]
-            for k in range(n - 2, -1, -1):
-                out[w, k, c] -= cp[k] * out[w, k + 1, c]
+            c_prime[w, k] = off[k] * inv_denom[w, k]
+            inv_denom[w, k + 1] = 1.0 / (diag[w, k + 1] - off[k] * c_prime[w, k])
+
+
+@njit(cache=True)
+def tridiagonal_solve_per_worm(c_prime, inv_denom, off, rhs, out):
+    """`tridiagonal_solve` with one factorisation per worm ((N, n) ``c_prime``, ``inv_denom``)."""
+    for w in range(rhs.shape[0]):
+        tridiagonal_solve(c_prime[w], inv_denom[w], off, rhs[w:w + 1], out[w:w + 1])
 
 
 @njit(cache=True)
@@ -209,10 +227,10 @@ def pcg_solve(diag0, off, flat_a, flat_b, coef, scale, rhs, x, tol, max_iter, fi
     """Preconditioned CG for (M + dt C / 2) x = rhs, warm-started from ``x`` (updated in place).
 
     The preconditioner is the per-worm tridiagonal with the friction diagonal added (a block
-    Jacobi over worms). With ``fixed`` it runs exactly ``max_iter`` iterations (the sweeps
-    variant); otherwise it stops when |r| <= tol |rhs|. Returns the iterations used, or -1 if
-    the tolerance was not reached.
-    ``work`` is (4, N, n, 3) scratch; ``pdiag`` (N, n); ``scratch`` (2, n).
+    Jacobi over worms), factored once per call. With ``fixed`` it runs exactly ``max_iter``
+    iterations (the sweeps variant); otherwise it stops when |r| <= tol |rhs|. Returns the
+    iterations used, or -1 if the tolerance was not reached.
+    ``work`` is (4, N, n, 3) scratch; ``pdiag`` (N, n); ``scratch`` (2, N, n).
     """
     n_worms, n = rhs.shape[0], rhs.shape[1]
     r = work[0]
@@ -226,6 +244,7 @@ def pcg_solve(diag0, off, flat_a, flat_b, coef, scale, rhs, x, tol, max_iter, fi
         s = scale * coef[i]
         pdiag[flat_a[i] // n, flat_a[i] % n] += s
         pdiag[flat_b[i] // n, flat_b[i] % n] += s
+    factor_per_worm(pdiag, off, scratch[0], scratch[1])
     _apply_system(diag0, off, flat_a, flat_b, coef, scale, x, q)
     fr = r.ravel()
     fq = q.ravel()
@@ -236,7 +255,7 @@ def pcg_solve(diag0, off, flat_a, flat_b, coef, scale, rhs, x, tol, max_iter, fi
     threshold = tol * b_norm
     if not fixed and math.sqrt(_dot(r, r)) <= threshold:
         return 0
-    tridiagonal_solve_diag(pdiag, off, r, z, scratch)
+    tridiagonal_solve_per_worm(scratch[0], scratch[1], off, r, z)
     fz = z.ravel()
     fp = p.ravel()
     fx = x.ravel()
@@ -254,7 +273,7 @@ def pcg_solve(diag0, off, flat_a, flat_b, coef, scale, rhs, x, tol, max_iter, fi
             fr[i] -= step * fq[i]
         if not fixed and math.sqrt(_dot(r, r)) <= threshold:
             return it
-        tridiagonal_solve_diag(pdiag, off, r, z, scratch)
+        tridiagonal_solve_per_worm(scratch[0], scratch[1], off, r, z)
         rz_new = _dot(r, z)
         beta = rz_new / rz
         rz = rz_new
@@ -322,7 +341,7 @@ class VelocitySolver:
         self.rhs = np.zeros((n_worms, n_vertices, 3))
         self.work = np.zeros((4, n_worms, n_vertices, 3))
         self.pdiag = np.zeros((n_worms, n_vertices))
-        self.scratch = np.zeros((2, n_vertices))
+        self.scratch = np.zeros((2, n_worms, n_vertices))
         self.last_iterations = 0
         self.empty_i = np.zeros(0, dtype=np.int64)
         self.empty_f = np.zeros(0)

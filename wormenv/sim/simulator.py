@@ -23,23 +23,43 @@ import math
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from wormenv._validate import check_finite, check_int, check_positive
 from wormenv.errors import SimulationUnstable
 from wormenv.params import Params, preset
 from wormenv.sim import boundaries as bd
+from wormenv.sim import contact as ct
+from wormenv.sim import elastic as el
+from wormenv.sim import grid as gr
 from wormenv.sim import integrator as it
-from wormenv.sim.drive import HeadDrive, head_direction
+from wormenv.sim.drive import HeadDrive, advance_head_drive, head_direction, head_drive_forces
 from wormenv.sim.fidelity import Fidelity, as_fidelity
 
 # A vertex moving further than this fraction of the worm radius in one step is a blow-up: at the
 # paper's speeds a head moves about 0.08 h per step.
 MAX_STEP_FRACTION = 0.5
 # Verlet skin of the contact pair lists, in worm radii.
-SKIN_FRACTION = 0.6
+SKIN_FRACTION = 1.0
 # Deepest overlap allowed between two initial worms: link midpoints closer than this many h.
 MIN_INITIAL_SEPARATION = 1.0
 CHECKPOINT_VERSION = 1
+ENERGY_TERMS = ("stretching", "bending", "link_contact", "vertex_contact", "floor", "wall")
+_LINK_MODELS = {"none": 0, "paper": 1, "segment": 2}
+_INTEGRATORS = {"implicit-cg": 0, "implicit-sweeps": 1, "implicit-lagged": 2}
+
+try:   # the kernels engineer's friction of eq. 7a, once it has landed
+    from wormenv.sim.friction import friction_pairs
+    HAVE_FRICTION = True
+except ModuleNotFoundError as _exc:   # pragma: no cover - only until friction.py lands
+    if _exc.name != "wormenv.sim.friction":
+        raise
+    HAVE_FRICTION = False
+
+    @njit(cache=True)
+    def friction_pairs(x, pairs, h, l0):
+        """Placeholder with no pairs: never called while HAVE_FRICTION is False."""
+        return (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
 
 
 def _optional(module: str):
@@ -141,20 +161,15 @@ class Simulator:
         self.n_worms, self.n_vertices = positions.shape[0], positions.shape[1]
         self.rest_length = worm.edge_length
         self.dt = p.dt * f.dt_factor
-        self.elastic = _optional("wormenv.sim.elastic")
-        self.contact = _optional("wormenv.sim.contact")
-        self.grid = _optional("wormenv.sim.grid")
-        self.friction_kernels = _optional("wormenv.sim.friction")
         self.twist_kernels = _optional("wormenv.sim.twist") if f.twist else None
         if f.twist and self.twist_kernels is None:
             raise ValueError("fidelity.twist=True needs wormenv.sim.twist, which is not "
                              "available yet; use twist=False")
-        have_contact = self.contact is not None and self.grid is not None
-        self.link_model = f.contact_model if have_contact else "none"
+        self.link_model = f.contact_model
         vc = p.vertex_contact if f.vertex_contact is None else f.vertex_contact
-        self.vertex_contact_on = bool(vc and have_contact)
-        self.friction_on = bool(f.friction and worm.friction > 0 and self.friction_kernels
-                                is not None and self.link_model != "none")
+        self.vertex_contact_on = bool(vc)
+        self.friction_on = bool(f.friction and worm.friction > 0 and HAVE_FRICTION
+                                and self.link_model != "none")
         s = self.scene
         self.wall_stiffness = (s.wall_stiffness if s.wall_stiffness is not None
                                else worm.stretching_stiffness / self.rest_length)
@@ -178,6 +193,7 @@ class Simulator:
         self.noise_amplitude = (np.sqrt(2.0 * worm.force_noise
                                         * it.voronoi_lengths(self.n_vertices, self.rest_length)
                                         / self.dt) if f.noise else None)
+        self._noise_amp = (self.noise_amplitude if f.noise else np.zeros(self.n_vertices))
         self.K = worm.contact_stiffness
         self.h_link = worm.link_contact_radius
         self.h_vertex = worm.vertex_contact_radius
@@ -191,7 +207,7 @@ class Simulator:
         self._v_new = np.zeros(shape)
         self._a_new = np.zeros(shape)
         self._forces = np.zeros(shape)
-        self._energies = {}
+        self._energy_out = np.zeros(len(ENERGY_TERMS))
         self._friction_pairs = None
 
     def _head_angles(self, x):
@@ -214,9 +230,9 @@ class Simulator:
             raise ValueError(f"ic: edge lengths must lie within [0.2, 3] rest lengths "
                              f"({self.rest_length:.4g} mm), got [{edges.min():.4g}, "
                              f"{edges.max():.4g}] mm")
-        if self.grid is not None:
+        if True:
             limit = MIN_INITIAL_SEPARATION * worm.radius
-            pairs = self.grid.link_pairs(x, limit, 0.0)
+            pairs = gr.link_pairs(x, limit, 0.0)
             if pairs.shape[0]:
                 mid = 0.5 * (x[:, 1:] + x[:, :-1])
                 d = np.linalg.norm(mid[pairs[:, 0], pairs[:, 1]] - mid[pairs[:, 2], pairs[:, 3]],
@@ -251,10 +267,10 @@ class Simulator:
             self._link_pairs = np.zeros((0, 4), dtype=np.int64)
         else:
             longest = float(np.linalg.norm(np.diff(x, axis=1), axis=-1).max())
-            cutoff = self.grid.link_cutoff(self.h_link, longest, self.link_model, self.skin)
-            self._link_pairs = self.grid.link_pairs(x, cutoff, 0.0)
+            cutoff = gr.link_cutoff(self.h_link, longest, self.link_model, self.skin)
+            self._link_pairs = gr.link_pairs(x, cutoff, 0.0)
         if self.vertex_contact_on:
-            self._vertex_pairs = self.grid.vertex_pairs(x, 2.0 * self.h_vertex + self.skin, 0.0)
+            self._vertex_pairs = gr.vertex_pairs(x, 2.0 * self.h_vertex + self.skin, 0.0)
         else:
             self._vertex_pairs = np.zeros((0, 4), dtype=np.int64)
 
@@ -263,18 +279,16 @@ class Simulator:
         """All forces at ``x`` into ``forces`` (zeroed here); returns the energies by term."""
         forces.fill(0.0)
         worm, e = self.params.worm, {}
-        if self.elastic is not None:
-            e["stretching"] = self.elastic.stretching_forces(x, self.rest_length,
-                                                             worm.stretching_stiffness, forces)
-            e["bending"] = self.elastic.bending_forces(x, self.rest_length,
-                                                       worm.bending_stiffness, forces)
+        e["stretching"] = el.stretching_forces(x, self.rest_length, worm.stretching_stiffness,
+                                               forces)
+        e["bending"] = el.bending_forces(x, self.rest_length, worm.bending_stiffness, forces)
         if self.link_model != "none":
-            kernel = (self.contact.paper_link_contact if self.link_model == "paper"
-                      else self.contact.segment_link_contact)
+            kernel = (ct.paper_link_contact if self.link_model == "paper"
+                      else ct.segment_link_contact)
             e["link_contact"] = kernel(x, self._link_pairs, self.K, self.h_link,
                                        worm.contact_stiffening, forces)
         if self.vertex_contact_on:
-            e["vertex_contact"] = self.contact.vertex_contact(
+            e["vertex_contact"] = ct.vertex_contact(
                 x, self._vertex_pairs, self.K, self.h_vertex, worm.contact_stiffening, forces)
         if self.scene.kind == "dish" and self.soft_walls:
             if self.scene.has_floor:
@@ -285,9 +299,7 @@ class Simulator:
         return e
 
     def _initial_acceleration(self):
-        e = self._compute_forces(self._x, self._forces, None)
-        self._energies = e
-        self._update_friction(self._x)
+        self._compute_forces(self._x, self._forces, None)
         a = np.zeros_like(self._x)
         # a_0 = M^{-1} (F(x_0) - C v_0) with v_0 = 0
         a[:] = self._forces / self.dissipation.mass[None, :, None]
@@ -295,9 +307,8 @@ class Simulator:
 
     def _update_friction(self, x):
         if self.friction_on:
-            fa, fb, c = self.friction_kernels.friction_pairs(x, self._link_pairs,
-                                                             self.params.worm.radius,
-                                                             self.rest_length)
+            fa, fb, c = friction_pairs(x, self._link_pairs, self.h_link,
+                                       self.rest_length)
             self._friction_pairs = (fa, fb, c)
         else:
             self._friction_pairs = None
@@ -306,48 +317,48 @@ class Simulator:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` steps; raises SimulationUnstable (state at the last good step)."""
         n = check_int("n", n, lo=0)
-        for _ in range(n):
-            self._step_once()
+        while n > 0:
+            if self._cursor >= self._block:
+                self._draw_block()
+            k = min(n, self._block - self._cursor)
+            done, status = self._run(k)
+            n -= done
+            if status:
+                what = ("a vertex would move more than "
+                        f"{MAX_STEP_FRACTION} h = {MAX_STEP_FRACTION * self.params.worm.radius:.3g}"
+                        " mm in one step" if status == 1 else "the velocity became non-finite")
+                raise SimulationUnstable(f"at t = {self._time:.6g} s (step {self._steps}) {what}; "
+                                         f"state left at the last good step")
 
-    def _step_once(self):
-        dt, h = self.dt, self.params.worm.radius
-        force_noise, drive_normals, uniforms = self._noise_views()
-        moved = it.advance_positions(self._x, self._v, self._a, dt, self._x_new)
-        if not moved <= MAX_STEP_FRACTION * h:
-            raise SimulationUnstable(
-                f"at t = {self._time:.6g} s (step {self._steps}) a vertex would move "
-                f"{moved:.3g} mm in one step (limit {MAX_STEP_FRACTION} h = "
-                f"{MAX_STEP_FRACTION * h:.3g} mm); state left at the last good step")
-        x_new = self._x_new
-        if self.scene.kind == "dish" and not self.soft_walls:
-            if self.scene.has_floor:
-                bd.project_floor(x_new, h, 0.1)
-            bd.project_wall(x_new, self.scene.dish_radius)
-        rebuild = self._moved + moved > 0.5 * self.skin
-        if rebuild:
-            saved_pairs = (self._link_pairs, self._vertex_pairs, self._moved)
-            self._rebuild_pairs(x_new)
-        energies = self._compute_forces(x_new, self._forces, force_noise)
-        self.drive.add_forces(drive_normals[1:4].T.copy(), self._forces)
-        self._update_friction(x_new)
-        self.solver.solve(self._v, self._a, self._forces, self._v_new, self._friction_pairs)
-        ok = it.finish_step(self._v_new, self._v, self._a, dt, self._a_new)
-        if not ok:
-            if rebuild:
-                self._link_pairs, self._vertex_pairs, self._moved = saved_pairs
-            raise SimulationUnstable(
-                f"at t = {self._time:.6g} s (step {self._steps}) the velocity became "
-                f"non-finite; state left at the last good step")
-        # commit
-        self._x, self._x_new = self._x_new, self._x
-        self._v, self._v_new = self._v_new, self._v
-        self._a, self._a_new = self._a_new, self._a
-        self._moved = 0.0 if rebuild else self._moved + moved
-        self.drive.advance(drive_normals[0], uniforms, drive_normals[4])
-        self._energies = energies
-        self._cursor += 1
-        self._steps += 1
-        self._time = self._steps * dt
+    def _run(self, n_steps: int):
+        """Up to ``n_steps`` steps in one compiled call; returns (steps done, status)."""
+        p, worm, d, dr = self.params, self.params.worm, self.dissipation, self.drive
+        s = self.scene
+        wall_mode = 0 if s.kind != "dish" else (1 if self.soft_walls else 2)
+        out = _run_block(
+            n_steps, self._x, self._v, self._a, self._x_new, self._v_new, self._a_new,
+            self._forces, self._energy_out,
+            d.mass, d.c_prime, d.inv_denom, d.diag, d.off, self.solver.rhs, self.solver.work,
+            self.solver.pdiag, self.solver.scratch,
+            self.dt, self.rest_length, worm.stretching_stiffness, worm.bending_stiffness,
+            self.K, worm.contact_stiffening, self.h_link, self.h_vertex, worm.radius,
+            _LINK_MODELS[self.link_model], self.vertex_contact_on, self._link_pairs,
+            self._vertex_pairs, self._moved, self.skin,
+            wall_mode, s.has_floor, s.dish_radius if s.dish_radius is not None else 0.0,
+            self.wall_stiffness,
+            self._noise_amp, self._normals, self._uniforms, self._cursor, self._n_force_normals,
+            dr.theta, dr.sign, dr.force, dr.controlled, dr.command_turn, dr.command_force,
+            p.drive.alpha, dr.rotation_amplitude, dr.flip_prob, p.drive.force, dr.ou_decay,
+            dr.ou_amplitude, dr.force_noise_amplitude,
+            self.friction_on, _INTEGRATORS[self.fidelity.integrator], self.solver.tol,
+            self.fidelity.max_iter, self.fidelity.sweeps, self.solver.scale,
+            MAX_STEP_FRACTION * worm.radius)
+        (done, status, self._cursor, self._moved, self._x, self._v, self._a, self._x_new,
+         self._v_new, self._a_new, self._link_pairs, self._vertex_pairs,
+         self.solver.last_iterations) = out
+        self._steps += done
+        self._time = self._steps * self.dt
+        return done, status
 
     def run(self, t: float, record_every: float | None = None, progress: bool = False,
             every_steps: int | None = None):
@@ -454,8 +465,7 @@ class Simulator:
     @property
     def active_terms(self) -> tuple:
         terms = []
-        if self.elastic is not None:
-            terms += ["stretching", "bending"]
+        terms += ["stretching", "bending"]
         if self.twist_kernels is not None:
             terms.append("twist")
         if self.link_model != "none":
@@ -539,6 +549,131 @@ class Simulator:
         return (f"Simulator(n_worms={self.n_worms}, n_vertices={self.n_vertices}, "
                 f"t={self._time:.4g} s, dt={self.dt:.4g} s, scene={self.scene.kind!r}, "
                 f"fidelity={self.fidelity.name!r}, terms={self.active_terms})")
+
+
+# --- the compiled stepping loop -----------------------------------------------------------------
+@njit(cache=True)
+def _longest_edge(x):
+    worst = 0.0
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1] - 1):
+            d2 = 0.0
+            for c in range(3):
+                d = x[w, k + 1, c] - x[w, k, c]
+                d2 += d * d
+            worst = max(worst, d2)
+    return math.sqrt(worst)
+
+
+@njit(cache=True)
+def _forces_at(x, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
+               link_model, vertex_on, link_pairs, vertex_pairs, wall_mode, floor_on,
+               dish_radius, k_wall):
+    """Zero ``forces`` and add every conservative force at ``x``; energies into ``energies``."""
+    forces[:] = 0.0
+    energies[:] = 0.0
+    energies[0] = el.stretching_forces(x, rest_length, EA, forces)
+    energies[1] = el.bending_forces(x, rest_length, EbI, forces)
+    if link_model == 1:
+        energies[2] = ct.paper_link_contact(x, link_pairs, K, h_link, p0, forces)
+    elif link_model == 2:
+        energies[2] = ct.segment_link_contact(x, link_pairs, K, h_link, p0, forces)
+    if vertex_on:
+        energies[3] = ct.vertex_contact(x, vertex_pairs, K, h_vertex, p0, forces)
+    if wall_mode == 1:
+        if floor_on:
+            energies[4] = bd.floor_forces(x, h, k_wall, forces)
+        energies[5] = bd.wall_forces(x, dish_radius, k_wall, forces)
+
+
+@njit(cache=True)
+def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
+               mass, c_prime, inv_denom, diag0, off, rhs, work, pdiag, scratch,
+               dt, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
+               link_model, vertex_on, link_pairs, vertex_pairs, moved, skin,
+               wall_mode, floor_on, dish_radius, k_wall,
+               noise_amp, normals, uniforms, cursor, n_force,
+               theta, sign, Q, controlled, cmd_turn, cmd_force,
+               alpha, rot_amp, flip_prob, q, ou_decay, ou_amp, head_noise_amp,
+               friction_on, integrator, tol, max_iter, sweeps, friction_scale, max_move):
+    """``n_steps`` steps of the scheme (see the module docstring), committed one by one.
+
+    (x, v, a) is the state, (xb, vb, ab) the buffers of the next one; they are swapped at each
+    commit and returned. Status 0: all done; 1: a vertex would move more than ``max_move``;
+    2: a non-finite velocity. On a failure the returned state is the last good one.
+    """
+    n_worms, n = x.shape[0], x.shape[1]
+    xi_head = np.empty((n_worms, 3))
+    iters = 0
+    done = 0
+    status = 0
+    for _ in range(n_steps):
+        row = normals[cursor]
+        # 1. positions
+        step_move = it.advance_positions(x, v, a, dt, xb)
+        if not step_move <= max_move:
+            status = 1
+            break
+        if wall_mode == 2:
+            if floor_on:
+                bd.project_floor(xb, h, 0.1)
+            bd.project_wall(xb, dish_radius)
+        new_link, new_vertex = link_pairs, vertex_pairs
+        rebuilt = moved + step_move > 0.5 * skin
+        if rebuilt:
+            if link_model != 0:
+                cutoff = 2.0 * h_link + skin
+                if link_model == 2:
+                    cutoff += _longest_edge(xb)
+                new_link = gr.link_pairs(xb, cutoff, 0.0, 1)
+            if vertex_on:
+                new_vertex = gr.vertex_pairs(xb, 2.0 * h_vertex + skin, 0.0, 1)
+        # 2. forces at the new positions
+        _forces_at(xb, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
+                   link_model, vertex_on, new_link, new_vertex, wall_mode, floor_on,
+                   dish_radius, k_wall)
+        if n_force > 0:
+            it.add_force_noise(noise_amp, row[:n_force].reshape((n_worms, n, 3)), forces)
+        for w in range(n_worms):
+            for c in range(3):
+                xi_head[w, c] = row[n_force + (1 + c) * n_worms + w]
+        head_drive_forces(theta, Q, controlled, cmd_force, head_noise_amp, xi_head, forces)
+        # 3. the implicit velocity
+        it.velocity_rhs(mass, v, a, forces, dt, rhs)
+        if friction_on:
+            fa, fb, coef = friction_pairs(xb, new_link, h_link, rest_length)
+        else:
+            fa = np.zeros(0, dtype=np.int64)
+            fb = fa
+            coef = np.zeros(0)
+        if fa.shape[0] == 0:
+            it.tridiagonal_solve(c_prime, inv_denom, off, rhs, vb)
+            iters = 0
+        elif integrator == 2:
+            it.friction_apply(fa, fb, coef, -friction_scale, v, rhs)
+            it.tridiagonal_solve(c_prime, inv_denom, off, rhs, vb)
+            iters = 0
+        else:
+            it.warm_start(v, a, dt, vb)
+            fixed = integrator == 1
+            iters = it.pcg_solve(diag0, off, fa, fb, coef, friction_scale, rhs, vb, tol,
+                                 sweeps if fixed else max_iter, fixed, work, pdiag, scratch)
+        if not it.finish_step(vb, v, a, dt, ab):
+            status = 2
+            break
+        # 4. commit
+        x, xb = xb, x
+        v, vb = vb, v
+        a, ab = ab, a
+        link_pairs, vertex_pairs = new_link, new_vertex
+        moved = 0.0 if rebuilt else moved + step_move
+        base = n_force
+        advance_head_drive(theta, sign, Q, controlled, cmd_turn, alpha, dt, rot_amp, flip_prob,
+                           q, ou_decay, ou_amp, row[base:base + n_worms],
+                           uniforms[cursor], row[base + 4 * n_worms:base + 5 * n_worms])
+        cursor += 1
+        done += 1
+    return (done, status, cursor, moved, x, v, a, xb, vb, ab, link_pairs, vertex_pairs, iters)
 
 
 def _plain(value):
