@@ -183,7 +183,7 @@ def simulate_command(args) -> int:
     steps_per_s = done / wall if wall > 0 else float("inf")
     us = 1e6 * wall / (done * sim.n_worms * sim.n_vertices)
     print(f"{out}: {len(traj)} frames, {sim.n_worms} worms, {done} steps "
-          f"(alpha t = {sim.time * params.drive.alpha:.1f}) in {wall:.1f} s "
+          f"(alpha t = {traj.times[-1] * params.drive.alpha:.1f}) in {wall:.1f} s "
           f"({steps_per_s:.0f} steps/s, {us:.3f} us per vertex-step)")
     if len(traj) > 1:
         print(f"  mean head speed {traj.mean_head_speed():.1f} mm/s, mean edge strain "
