@@ -45,6 +45,12 @@ def test_same_seed_same_file(tmp_path):
         runs.append(Trajectory.load(tmp_path / name))
     assert np.array_equal(runs[0].positions, runs[1].positions)
     assert runs[0].n_worms == 3 and runs[0].dish_radius == 30.0
+    # a run continues from the last frame of a saved one
+    assert main(["simulate", "--ic", str(tmp_path / "a.npz"), "--time", "0.005", "--out",
+                 str(tmp_path / "c.npz"), "--no-video", "--no-plot", "--quiet"]) == 0
+    cont = Trajectory.load(tmp_path / "c.npz")
+    assert np.array_equal(cont.positions[0], runs[0].positions[-1])
+    assert cont.dish_radius == 30.0
 
 
 @pytest.mark.parametrize("extra, word", [
