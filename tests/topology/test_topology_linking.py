@@ -57,17 +57,19 @@ def test_matches_quadrature_for_worms_side_by_side():
     # the nearly coplanar case of neighbouring worms: two 41-edge curves 1 mm apart
     s = np.linspace(0.0, 40.0, 42)
     a = np.stack([s, 2.0 * np.sin(s / 6.0), 0.05 * np.cos(s / 3.0)], axis=1)
-    b = a + np.array([0.0, 1.0, 0.02])
-    ref = gauss_integral(a, b, nodes=24, pieces=6)
-    assert abs(ref - gauss_integral(a, b, nodes=16, pieces=4)) < 1e-11
-    assert abs(linking_number(a, b) - ref) < 1e-10
+    b = np.stack([s, 2.0 * np.sin(s / 6.0) + 1.0, 0.05 * np.sin(s / 2.0)], axis=1)
+    ref = gauss_integral(a, b, nodes=16, pieces=2)
+    assert abs(ref - gauss_integral(a, b, nodes=12, pieces=2)) < 1e-13
+    assert abs(ref) > 1e-3
+    assert abs(linking_number(a, b) - ref) < 1e-12
 
 
 @pytest.mark.parametrize("seed", [3, 4])
 def test_writhe_matches_quadrature(seed):
     a = smooth_curve(np.random.default_rng(seed), 30)
-    ref = gauss_writhe(a, nodes=30, pieces=6)
-    assert abs(ref - gauss_writhe(a, nodes=20, pieces=4)) < 1e-11
+    ref = gauss_writhe(a, nodes=16, pieces=2)
+    assert abs(ref - gauss_writhe(a, nodes=12, pieces=2)) < 1e-12
+    assert abs(ref) > 1e-2
     assert abs(writhe(a) - ref) < 1e-10
 
 
