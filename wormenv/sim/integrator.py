@@ -1,7 +1,7 @@
 """Time stepping: explicit positions, the new velocity from one implicit solve (eq. 6a).
 
-The discrete equation of motion of vertex k of a worm (lumped over its Voronoi length l_k, which
-is l0 inside the worm and l0 / 2 at the two ends) is
+The discrete equation of motion of vertex k of a worm (lumped over a length l_k = l0 for every
+vertex, the ends included, as the authors' code does) is
 
     m_k dv_k/dt = F_k(x) - gamma_d A l_k v_k + (eta A / l0) sum_{j~k} (v_j - v_k) - friction,
 
@@ -39,11 +39,16 @@ from numba import njit
 
 
 # --- the discretisation ---------------------------------------------------------------------
-def voronoi_lengths(n_vertices: int, edge_length: float) -> np.ndarray:
-    """l_k: l0 for interior vertices, l0 / 2 at the ends (n_vertices,)."""
-    lengths = np.full(n_vertices, edge_length)
-    lengths[0] = lengths[-1] = 0.5 * edge_length
-    return lengths
+def vertex_lengths(n_vertices: int, edge_length: float) -> np.ndarray:
+    """l_k, the length of worm each vertex stands for: l0 everywhere (n_vertices,).
+
+    The Voronoi choice (l0 / 2 at the two ends) halves the mass of the head vertex, which carries
+    the drive and meets other heads head-on: its contact oscillation is then sqrt(2) faster
+    and the paper's dt sits at the edge of stability (a head-on collision of two heads blew up
+    one run in five at paper-slow). With l0 at the ends, as in the authors' code, the ends are
+    no stiffer than the interior; the worm is 1/41 heavier.
+    """
+    return np.full(n_vertices, float(edge_length))
 
 
 def stability_bound(worm, wall_stiffness: float = 0.0, vertex_contact: bool = False,
@@ -75,7 +80,7 @@ class Dissipation:
 
     def __init__(self, worm, n_vertices: int, edge_length: float, dt: float):
         self.dt = float(dt)
-        lengths = voronoi_lengths(n_vertices, edge_length)
+        lengths = vertex_lengths(n_vertices, edge_length)
         self.mass = worm.density * worm.area * lengths                       # (n,)
         self.drag = worm.skin_drag * worm.area * lengths                     # (n,)
         self.viscous = worm.viscosity * worm.area / edge_length              # per edge

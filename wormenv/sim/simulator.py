@@ -191,13 +191,19 @@ class Simulator:
                                         f.integrator, f.solver_tol, f.sweeps, f.max_iter,
                                         worm.friction * worm.area)
         self.noise_amplitude = (np.sqrt(2.0 * worm.force_noise
-                                        * it.voronoi_lengths(self.n_vertices, self.rest_length)
+                                        * it.vertex_lengths(self.n_vertices, self.rest_length)
                                         / self.dt) if f.noise else None)
         self._noise_amp = (self.noise_amplitude if f.noise else np.zeros(self.n_vertices))
         self.K = worm.contact_stiffness
         self.h_link = worm.link_contact_radius
         self.h_vertex = worm.vertex_contact_radius
         self.skin = SKIN_FRACTION * worm.radius
+        # Links of one worm closer than 2 h_eff in arc length are not in contact (sec. 2.2.1).
+        # Midpoints of links i, i + 2 are 2 l0 apart, so the paper model skips |i - j| <= 1;
+        # the closest points of links i, i + m of a straight worm are (m - 1) l0 apart, so the
+        # segment model must skip |i - j| <= ceil(2 h_eff / l0) or a straight worm repels itself.
+        self.link_exclude = (max(1, int(math.ceil(2.0 * self.h_link / self.rest_length - 1e-9)))
+                             if self.link_model == "segment" else 1)
         # random numbers per step: force noise (N n 3) then the drive's normals (5 N)
         self._n_force_normals = self.n_worms * self.n_vertices * 3 if f.noise else 0
         self._n_normals = self._n_force_normals + 5 * self.n_worms
@@ -268,7 +274,7 @@ class Simulator:
         else:
             longest = float(np.linalg.norm(np.diff(x, axis=1), axis=-1).max())
             cutoff = gr.link_cutoff(self.h_link, longest, self.link_model, self.skin)
-            self._link_pairs = gr.link_pairs(x, cutoff, 0.0)
+            self._link_pairs = gr.link_pairs(x, cutoff, 0.0, self.link_exclude)
         if self.vertex_contact_on:
             self._vertex_pairs = gr.vertex_pairs(x, 2.0 * self.h_vertex + self.skin, 0.0)
         else:
@@ -343,7 +349,7 @@ class Simulator:
             self.dt, self.rest_length, worm.stretching_stiffness, worm.bending_stiffness,
             self.K, worm.contact_stiffening, self.h_link, self.h_vertex, worm.radius,
             _LINK_MODELS[self.link_model], self.vertex_contact_on, self._link_pairs,
-            self._vertex_pairs, self._moved, self.skin,
+            self._vertex_pairs, self._moved, self.skin, self.link_exclude,
             wall_mode, s.has_floor, s.dish_radius if s.dish_radius is not None else 0.0,
             self.wall_stiffness,
             self._noise_amp, self._normals, self._uniforms, self._cursor, self._n_force_normals,
@@ -590,7 +596,7 @@ def _forces_at(x, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_verte
 def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                mass, c_prime, inv_denom, diag0, off, rhs, work, pdiag, scratch,
                dt, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
-               link_model, vertex_on, link_pairs, vertex_pairs, moved, skin,
+               link_model, vertex_on, link_pairs, vertex_pairs, moved, skin, link_exclude,
                wall_mode, floor_on, dish_radius, k_wall,
                noise_amp, normals, uniforms, cursor, n_force,
                theta, sign, Q, controlled, cmd_turn, cmd_force,
@@ -625,7 +631,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                 cutoff = 2.0 * h_link + skin
                 if link_model == 2:
                     cutoff += _longest_edge(xb)
-                new_link = gr.link_pairs(xb, cutoff, 0.0, 1)
+                new_link = gr.link_pairs(xb, cutoff, 0.0, link_exclude)
             if vertex_on:
                 new_vertex = gr.vertex_pairs(xb, 2.0 * h_vertex + skin, 0.0, 1)
         # 2. forces at the new positions
