@@ -83,8 +83,8 @@ def contact_energy(kernel, pairs, h_eff):
 @pytest.mark.parametrize("seed", range(3))
 @pytest.mark.parametrize("model", ["segment", "vertex"])
 def test_contact_force_is_minus_energy_gradient(seed, model):
-    x = crumpled_pile(seed, n_worms=4 if model == "segment" else 6,
-                      spacing=1.2 if model == "segment" else 0.4)
+    x = crumpled_pile(seed, n_worms=5 if model == "segment" else 6,
+                      spacing=0.6 if model == "segment" else 0.4)
     if model == "segment":
         kernel, h_eff = segment_link_contact, P.link_contact_radius
         pairs = link_pairs(x, 2 * h_eff + 1.3 * P.edge_length, 0.0)
@@ -190,3 +190,29 @@ def test_separated_pairs_contribute_nothing():
         f = np.zeros_like(x)
         assert kernel(x, pairs, K, P.link_contact_radius, P0, f) == 0.0
         assert not f.any()
+
+
+def test_straight_or_gently_bent_worm_has_no_self_contact():
+    """Links i, i + 2 of a worm are closer than 2 h_eff at their near ends, but along the worm."""
+    n = P.n_vertices
+    s = np.arange(n) * P.edge_length
+    x = np.zeros((2, n, 3))
+    x[0, :, 0] = s
+    x[1, :, 0] = 8.0 * np.cos(s / 8.0)                   # bent into an arc of radius 8 mm
+    x[1, :, 1] = 8.0 * np.sin(s / 8.0) + 30.0
+    h_eff = P.link_contact_radius
+    pairs = link_pairs(x, 2 * h_eff + 1.5 * P.edge_length, 0.0)
+    assert np.any(pairs[:, 3] - pairs[:, 1] == 2)
+    for kernel in (paper_link_contact, segment_link_contact):
+        f = np.zeros_like(x)
+        assert kernel(x, pairs, K, h_eff, P0, f) == 0.0
+        assert not f.any()
+    # a hairpin still touches itself
+    y = np.zeros((1, 12, 3))
+    y[0, :6, 0] = np.arange(6) * P.edge_length
+    y[0, 6:, 0] = y[0, 5::-1, 0]
+    y[0, 6:, 1] = 1.0
+    f = np.zeros_like(y)
+    pairs = link_pairs(y, 2 * h_eff + 1.5 * P.edge_length, 0.0)
+    assert segment_link_contact(y, pairs, K, h_eff, P0, f) > 0.0
+    assert f[0, 0, 1] < 0 < f[0, -1, 1]                  # the two strands pushed apart

@@ -160,12 +160,31 @@ def _add_length_gradient(forces, w, lo, hi, scale, c0, c1, c2, length):
 
 
 @njit(cache=True)
+def _arc_gap(x, w, i, j):
+    """Length along worm w between the near ends of links i < j (stops once past any contact range)."""
+    gap = 0.0
+    for k in range(i + 1, j):
+        e0 = x[w, k + 1, 0] - x[w, k, 0]
+        e1 = x[w, k + 1, 1] - x[w, k, 1]
+        e2 = x[w, k + 1, 2] - x[w, k, 2]
+        gap += math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        if gap > 1e3:
+            break
+    return gap
+
+
+@njit(cache=True)
 def segment_link_contact(x, pairs, K, h_eff, p0, forces):
     """Link-link contact between the closest points of the two segments (sec. 2.2.1).
 
     Energy E = 2 h_eff |e_i| |e_j| V(p) per pair with p = 1 - d / (2 h_eff), d the segment
     distance. Forces are exactly -grad E: the normal part |e_i| |e_j| dV/dp, shared by the end
     vertices as (1 - s, s) and (1 - t, t), plus the gradient of the weight along the two edges.
+
+    Two links of one worm whose near ends are at most 2 h_eff apart along the worm (the summed
+    length of the edges between them) are skipped, the supplement's |sigma - s| > 2 h_eff: with
+    edges of 2h, links i and i + 2 of a straight worm are only |e_{i+1}| < 2 h_eff apart at their
+    near ends and would otherwise push each other along the worm.
     """
     two_h = 2.0 * h_eff
     energy = 0.0
@@ -177,9 +196,22 @@ def segment_link_contact(x, pairs, K, h_eff, p0, forces):
         d20 = x[wb, j + 1, 0] - x[wb, j, 0]
         d21 = x[wb, j + 1, 1] - x[wb, j, 1]
         d22 = x[wb, j + 1, 2] - x[wb, j, 2]
+        li2 = d10 * d10 + d11 * d11 + d12 * d12
+        lj2 = d20 * d20 + d21 * d21 + d22 * d22
         q0 = x[wa, i, 0] - x[wb, j, 0]
         q1 = x[wa, i, 1] - x[wb, j, 1]
         q2 = x[wa, i, 2] - x[wb, j, 2]
+        # Bounding spheres about the midpoints stop most listed pairs (the Verlet skin) before
+        # any square root: (2h + (|e_i| + |e_j|)/2)^2 <= 2 (2h)^2 + |e_i|^2 + |e_j|^2.
+        m0 = q0 + 0.5 * (d10 - d20)
+        m1 = q1 + 0.5 * (d11 - d21)
+        m2 = q2 + 0.5 * (d12 - d22)
+        if m0 * m0 + m1 * m1 + m2 * m2 >= 2.0 * two_h * two_h + li2 + lj2:
+            continue
+        li = math.sqrt(li2)
+        lj = math.sqrt(lj2)
+        if wa == wb and _arc_gap(x, wa, i, j) <= two_h:
+            continue
         s, t = closest_parameters(q0, q1, q2, d10, d11, d12, d20, d21, d22)
         r0 = q0 + s * d10 - t * d20
         r1 = q1 + s * d11 - t * d21
@@ -188,8 +220,6 @@ def segment_link_contact(x, pairs, K, h_eff, p0, forces):
         p = 1.0 - d / two_h
         if p <= 0.0:
             continue
-        li = math.sqrt(d10 * d10 + d11 * d11 + d12 * d12)
-        lj = math.sqrt(d20 * d20 + d21 * d21 + d22 * d22)
         v = contact_energy_density(p, K, p0)
         energy += two_h * li * lj * v
         if d > _TINY:
