@@ -72,6 +72,7 @@ def test_blow_up_terminates_with_flag_and_finite_values():
     obs, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0], np.float32))
     assert terminated and not truncated and info["unstable"]
     assert np.all(np.isfinite(obs)) and math.isfinite(reward)
+    assert "would move" in info.get("unstable_message", "") or info.get("unstable_message")
 
 
 @pytest.mark.parametrize("kwargs, name", [
@@ -146,3 +147,30 @@ def test_pettingzoo_team_and_own_reward_terms():
     assert infos["worm_1"]["reward_effort"] == pytest.approx(-0.2)
     for a, r in rewards.items():
         assert r == pytest.approx(sum(v for k, v in infos[a].items() if k.startswith("reward_")))
+
+
+def test_observation_table_against_numpy():
+    env = WormTangleEnv(n_worms=4)
+    env.reset(seed=5)
+    for _ in range(20):
+        env.step(np.array([1.0, 0.5], np.float32))
+    world = env.world
+    x, v, theta = world.x, world.v, world.theta[0]
+    obs = world.observe(0).astype(np.float64)
+    c, s = np.cos(theta), np.sin(theta)
+    rot = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
+    head, scale = x[0, -1], world.length_scale
+    assert obs[:2] == pytest.approx([c, s], abs=1e-6)
+    assert obs[2:5] == pytest.approx(rot @ v[0, -1] / world.speed_scale, abs=1e-5)
+    idx = np.round(np.linspace(0, x.shape[1] - 2, 8)).astype(int)
+    body = (x[0, idx] - head) @ rot.T / scale
+    assert obs[5:29] == pytest.approx(np.clip(body, -4, 4).ravel(), abs=1e-5)
+    mids = (0.5 * (x[1:, 1:] + x[1:, :-1])).reshape(-1, 3)
+    nearest = mids[np.argsort(np.linalg.norm(mids - head, axis=1))[:8]]
+    assert obs[29:53] == pytest.approx(np.clip((nearest - head) @ rot.T / scale, -4, 4).ravel(),
+                                       abs=1e-5)
+    row = world.stats.contact_link[0]
+    assert obs[53:56] == pytest.approx([row.sum(), row.max(), np.sum(row >= 0.5)], abs=1e-5)
+    assert obs[56] == pytest.approx(world.stats.total_contact_link, abs=1e-5)
+    assert obs[58] == pytest.approx(20 / env.max_steps)
+    assert obs[59:61] == pytest.approx([1.0, 0.5])

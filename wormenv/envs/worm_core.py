@@ -215,6 +215,7 @@ class WormWorld:
                              seed=int(rng.integers(2 ** 63)))
         self.steps = 0
         self.unstable = False
+        self.unstable_message = ""
         self.last_action = np.zeros((self.n_worms, 2))
         self._refresh()
         self.previous = self.topology_values()
@@ -235,8 +236,9 @@ class WormWorld:
         self.previous = self.topology_values()
         try:
             self.sim.step(self.substeps)
-        except SimulationUnstable:
+        except SimulationUnstable as exc:
             self.unstable = True
+            self.unstable_message = str(exc)
         self.steps += 1
         self._refresh()
         return not self.unstable
@@ -284,31 +286,22 @@ class WormWorld:
 
     # ------------------------------------------------------------------ observations
     def observe(self, worm: int) -> np.ndarray:
-        x, cfg = self.x, self.config
-        head = x[worm, -1]
-        direction = np.array([math.cos(self.theta[worm]), math.sin(self.theta[worm])])
-        velocity = obs_lib.to_head_frame(self.v[worm, -1][None], direction)[0] / self.speed_scale
-        n = x.shape[1]
-        idx = np.linspace(0, n - 2, cfg.n_body).round().astype(int)
-        body = obs_lib.to_head_frame(x[worm, idx] - head, direction) / self.length_scale
-        mid = 0.5 * (x[:, 1:] + x[:, :-1])
-        others = np.ones(mid.shape[:2], dtype=bool)
-        others[worm] = False
-        near = np.full((cfg.n_nearest, 3), FAR)
-        if self.n_worms > 1:
-            flat = mid[others]
-            order, _ = obs_lib.k_nearest(flat, head, cfg.n_nearest)
-            rel = obs_lib.to_head_frame(flat[order] - head, direction) / self.length_scale
-            near[:len(order)] = rel
+        """The observation table of ``WormTangleEnv`` for ``worm`` (a fresh float32 array)."""
+        cfg = self.config
+        geometric = np.empty(5 + 3 * (cfg.n_body + cfg.n_nearest))
+        obs_lib.worm_observation_kernel(self.x, self.v, float(self.theta[worm]), worm,
+                                        cfg.n_body, cfg.n_nearest, self.length_scale,
+                                        self.speed_scale, FAR, geometric)
         row = self.stats.contact_link[worm]
         summary = [row.sum(), row.max(initial=0.0), float(np.count_nonzero(row >= 0.5))]
-        topo = [self.stats.total_contact_link, self.stats.tangled_fraction]
-        elapsed = [self.steps / self.max_steps]
-        dish = self.sim.scene.dish_radius if self.sim.scene.kind == "dish" else None
-        place = np.zeros(2) if dish is None else head[:2] / dish
-        where = [place[0], place[1], head[2] / self.length_scale]
-        return obs_lib.finish([direction, velocity, body, near, summary, topo, elapsed,
-                               self.last_action[worm], where], self.low, self.high)
+        head = self.x[worm, -1]
+        scene = self.sim.scene
+        dish = scene.dish_radius if scene.kind == "dish" else None
+        place = (0.0, 0.0) if dish is None else (head[0] / dish, head[1] / dish)
+        tail = [*summary, self.stats.total_contact_link, self.stats.tangled_fraction,
+                self.steps / self.max_steps, *self.last_action[worm], *place,
+                head[2] / self.length_scale]
+        return obs_lib.finish([geometric, tail], self.low, self.high)
 
     def gait_spec(self) -> dict:
         drive = self.params.drive

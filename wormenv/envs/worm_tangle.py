@@ -176,6 +176,8 @@ class WormTangleEnv(gym.Env):
                 "mean_degree": world.stats.mean_degree,
                 "time": world.sim.time, "agent": int(self.agent), "success": bool(success),
                 "unstable": bool(world.unstable)}
+        if world.unstable:
+            info["unstable_message"] = world.unstable_message
         if terms:
             info.update(terms)
         return info

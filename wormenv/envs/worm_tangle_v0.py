@@ -132,6 +132,8 @@ class WormTangleParallelEnv(ParallelEnv):
                 "tangled_fraction": world.stats.tangled_fraction,
                 "own_contact_link": float(world.own[i]), "mean_degree": world.stats.mean_degree,
                 "time": world.sim.time, "success": bool(success), "unstable": bool(world.unstable)}
+        if world.unstable:
+            info["unstable_message"] = world.unstable_message
         if terms:
             info.update(terms)
         return info
