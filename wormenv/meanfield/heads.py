@@ -198,7 +198,7 @@ def simulate_heads(gamma: float, loop_number: float, *, noise: float = 0.4, t: f
     ``seed``: an int, a ``numpy.random.SeedSequence`` or a ``Generator``.
 
     >>> h = simulate_heads(2.0, 1.5, t=10.0, n=3, seed=1)
-    >>> h.position.shape, h.time[-1]
+    >>> h.position.shape, float(h.time[-1])
     ((3, 1001, 2), 10.0)
     """
     gamma = check_gamma(gamma)
