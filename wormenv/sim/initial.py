@@ -262,8 +262,8 @@ def named_initial_condition(name: str, worm_params: WormParams | None = None, *,
                             rng: np.random.Generator | None = None) -> InitialCondition:
     """One of the reference layouts by name: ``8_worms``, ``30_worms``, ``30_worms_tight``,
     ``100_worms`` (generated) or ``21_worms_tangled_IC`` (the authors' tangle from
-    ``../shared`` when present, resampled to ``worm_params.n_edges``; otherwise a blob made by
-    :func:`tangled_blob`).
+    ``../shared`` when present, resampled to ``worm_params.n_edges``; otherwise one blob made by
+    :func:`tangled_blob` with a fixed seed, cached in memory and on disk).
 
     With ``rng`` the heights and the vertex jitter are drawn as in the files; without, the layout
     is deterministic. ``worm_params`` sets the length, radius and number of links.
@@ -284,12 +284,57 @@ def named_initial_condition(name: str, worm_params: WormParams | None = None, *,
     if name == "30_worms_tight":
         return _tight_block(worm, rng, jitter)
     if name == "21_worms_tangled_IC":
+        # one fixed tangle, like the authors' file: ``rng`` does not change it
         path = reference_dir() / "21_worms_tangled_IC.mat"
         if path.is_file():
             return load_mat(path).resampled(worm.n_edges)
-        return tangled_blob(21, worm, rng if rng is not None else np.random.default_rng(21),
-                            name=name)
+        return _generated_tangle(worm)
     raise ValueError(f"name must be one of {list(NAMED)}, got {name!r}")
+
+
+TANGLE_SEED = 21
+TANGLE_VERSION = 1   # bump when tangled_blob changes what it makes
+
+
+def _generated_tangle(worm: WormParams) -> InitialCondition:
+    """The project's stand-in for ``21_worms_tangled_IC``: ``tangled_blob(21)`` with a fixed seed.
+
+    Making it takes about 30 s, so it is kept in memory and on disk (``$WORMENV_CACHE`` or
+    ``~/.cache/wormenv``), keyed by the worm parameters: environments reset from it often.
+    """
+    import hashlib
+    import json
+    from dataclasses import asdict
+
+    key = hashlib.sha1(json.dumps([TANGLE_VERSION, TANGLE_SEED, asdict(worm)],
+                                  sort_keys=True).encode()).hexdigest()[:16]
+    if key not in _TANGLE_CACHE:
+        root = Path(os.environ.get("WORMENV_CACHE") or Path.home() / ".cache" / "wormenv")
+        path = root / f"tangled_blob_21_{key}.npz"
+        blob = None
+        if path.is_file():
+            try:
+                with np.load(path, allow_pickle=False) as data:
+                    blob = InitialCondition(data["positions"], float(data["dish_radius"]),
+                                            "21_worms_tangled_IC")
+            except (OSError, ValueError, KeyError):
+                blob = None     # a damaged cache file: make it again
+        if blob is None or blob.positions.shape != (21, worm.n_vertices, 3):
+            blob = tangled_blob(21, worm, np.random.default_rng(TANGLE_SEED),
+                                name="21_worms_tangled_IC")
+            try:
+                root.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+                np.savez(tmp, positions=blob.positions, dish_radius=blob.dish_radius)
+                os.replace(tmp, path)
+            except OSError:
+                pass            # a read-only home: keep it in memory only
+        _TANGLE_CACHE[key] = blob
+    cached = _TANGLE_CACHE[key]
+    return InitialCondition(cached.positions, cached.dish_radius, cached.name)
+
+
+_TANGLE_CACHE: dict[str, InitialCondition] = {}
 
 
 # --- resampling -------------------------------------------------------------------------------
