@@ -9,7 +9,6 @@ goes in chunks, so that a numerical blow-up still leaves the frames recorded bef
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time

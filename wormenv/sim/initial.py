@@ -157,11 +157,11 @@ def _finish(positions: np.ndarray, dish_radius, worm: WormParams, z, rng, jitter
     if z is None:
         heights = _heights(n_worms, worm.radius, rng)
     else:
-        heights = np.broadcast_to(np.asarray(z, dtype=np.float64), (n_worms,)) \
-            if np.ndim(z) <= 1 and np.size(z) in (1, n_worms) else None
-        if heights is None:
+        try:
+            heights = np.broadcast_to(np.asarray(z, dtype=np.float64).reshape(-1), (n_worms,))
+        except ValueError:
             raise ValueError(f"z must be a number or one height per worm ({n_worms}), "
-                             f"got shape {np.shape(z)}")
+                             f"got shape {np.shape(z)}") from None
         if not np.all(np.isfinite(heights)):
             raise ValueError("z must be finite")
     positions[:, :, 2] = heights[:, None]
