@@ -3,6 +3,7 @@
     python -m benchmarks.bench_envs            # all
     python -m benchmarks.bench_envs --quick    # fewer steps
     python -m benchmarks.bench_envs --json out.json
+    python -m benchmarks.bench_envs --verdict  # + the gamma = 2 / 0.1 verdict, 10 seeds each
 
 Single-env numbers pin the process to one core (``os.sched_setaffinity``) and step with random
 actions after a warm-up (numba compilation and the first reset are excluded). The scaling
@@ -74,10 +75,49 @@ def vec_env_rate(env_id: str, n_envs: int, subproc: bool, steps: int) -> float:
     return rounds * n_envs / elapsed
 
 
+def late_contact_link(gamma: float, seed: int, **env_kwargs) -> dict:
+    """One WormTangle-v0 episode with every worm (the agent too) on the gamma gait.
+
+    Returns T_c at the start, its mean over the last quarter of the episode (alpha t = 75-100
+    by default, the env's analogue of the paper's equilibrium average T_c^e), the final T_f
+    and whether the simulator blew up.
+    """
+    from agents import ChiralityGait
+
+    env = make("WormTangle-v0", gamma=gamma, **env_kwargs)
+    gait = ChiralityGait.for_env(env, gamma, seed=seed)
+    _, info = env.reset(seed=seed)
+    start = info["total_contact_link"]
+    series, done = [], False
+    while not done:
+        *_, terminated, truncated, info = env.step(gait.act())
+        series.append(info["total_contact_link"])
+        done = terminated or truncated
+    env.close()
+    late = series[-max(1, len(series) // 4):]
+    return {"gamma": gamma, "seed": seed, "start": start, "late": float(np.mean(late)),
+            "tangled_fraction": info["tangled_fraction"], "unstable": info["unstable"],
+            "steps": len(series)}
+
+
+def verdict(gammas=(2.0, 0.1), seeds=range(10), **env_kwargs) -> list:
+    rows = []
+    for gamma in gammas:
+        for seed in seeds:
+            rows.append(late_contact_link(gamma, seed, **env_kwargs))
+            r = rows[-1]
+            print(f"gamma {gamma:<5g} seed {seed:<3d} T_c late {r['late']:6.2f}  T_f "
+                  f"{r['tangled_fraction']:.3f}  steps {r['steps']:5d}"
+                  f"{'  UNSTABLE' if r['unstable'] else ''}", flush=True)
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", help="write the numbers here")
+    parser.add_argument("--verdict", action="store_true",
+                        help="also run the gamma = 2 / 0.1 verdict over 10 seeds per fidelity")
     args = parser.parse_args(argv)
     n_mf, n_worm = (5000, 300) if args.quick else (30000, 2000)
     cores = sorted(os.sched_getaffinity(0))
@@ -104,6 +144,17 @@ def main(argv=None) -> int:
         print(f"{env_id:<20} DummyVecEnv x1 {dummy1:8.0f}, x{n_envs} {dummy:8.0f}, "
               f"SubprocVecEnv x{n_envs} {sub:8.0f} steps/s (x{sub / dummy1:.2f} over one env)",
               flush=True)
+    if args.verdict:
+        report["verdict"] = {}
+        for fidelity in ("fast", "paper"):
+            rows = verdict(fidelity=fidelity)
+            report["verdict"][fidelity] = rows
+            for gamma in (2.0, 0.1):
+                late = [r["late"] for r in rows if r["gamma"] == gamma]
+                bad = sum(r["unstable"] for r in rows if r["gamma"] == gamma)
+                print(f"{fidelity:<6} gamma {gamma:<4g}: T_c late {np.mean(late):.2f} +- "
+                      f"{np.std(late, ddof=1) / np.sqrt(len(late)):.2f} over {len(late)} seeds, "
+                      f"{bad} blow-ups", flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(report, f, indent=2)

@@ -72,7 +72,7 @@ def test_blow_up_terminates_with_flag_and_finite_values():
     obs, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0], np.float32))
     assert terminated and not truncated and info["unstable"]
     assert np.all(np.isfinite(obs)) and math.isfinite(reward)
-    assert "would move" in info.get("unstable_message", "") or info.get("unstable_message")
+    assert info["unstable_message"]          # the simulator says what blew up
 
 
 @pytest.mark.parametrize("kwargs, name", [
