@@ -18,7 +18,8 @@ def _floats(text: str) -> list[float]:
         return [float(v) for v in text.replace(" ", ",").split(",") if v]
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected comma-separated numbers or geom:/lin:start:stop:count, got {text!r}") from None
+            "expected comma-separated numbers or geom:/lin:start:stop:count, "
+            f"got {text!r}") from None
 
 
 def _phase_diagram(args) -> int:

@@ -209,8 +209,8 @@ def simulate_heads(gamma: float, loop_number: float, *, noise: float = 0.4, t: f
     dt = check_range("dt", check_positive("dt", dt), 0.0, t)
     record_every = check_int("record_every", record_every, lo=1)
     n_steps = int(math.ceil(t / dt - 1e-9))
-    if n_steps * n > 2e8:
-        raise ValueError(f"n * t / dt must be <= 2e8 steps, got {n} * {n_steps}; "
+    if n_steps * n > 5e7:       # the pre-drawn increments alone take 8 bytes a step
+        raise ValueError(f"n * t / dt must be <= 5e7 steps, got {n} * {n_steps}; "
                          f"raise dt or lower n")
     dt = t / n_steps
     rng = as_generator(seed)

@@ -3,7 +3,8 @@
 With theta(0) = 0, I_R = theta(t) / 2 pi is the total turning of the velocity. Its second
 moment, from Ito's lemma and E[(-1)^{S(t) - S(t')}] = exp(-2 lambda |t - t'|), is eq. 10:
 
-    E[I_R^2] = (D_R / (pi alpha) + gamma) alpha t / (2 pi) - gamma^2 (1 - exp(-alpha t / (pi gamma))) / 2,
+    E[I_R^2] = (D_R / (pi alpha) + gamma) alpha t / (2 pi)
+               - gamma^2 (1 - exp(-alpha t / (pi gamma))) / 2,
 
 increasing in gamma: the first hint that high chirality numbers tangle.
 """

@@ -16,9 +16,9 @@ per step and the path length per step; the caps were chosen from a convergence s
 against dt (docs/meanfield.md, ``benchmarks/bench_meanfield.py --convergence``).
 
 Parallelism: ``phase_diagram`` runs grid points on a thread pool. The kernels release the GIL
-(``nogil``) and so does numpy's bulk random generation, so the threads use separate cores. Each
-grid point draws from its own child of ``SeedSequence(seed)``, in blocks of fixed size, so one
-seed gives the same diagram for any number of workers.
+(``nogil``) and so does numpy's bulk random generation, so the threads use separate cores.
+Each grid point draws from its own child of ``SeedSequence(seed)``, in blocks sized by the
+parameters alone, so one seed gives the same diagram for any number of workers.
 """
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ from wormenv._validate import check_int, check_positive, check_range
 from wormenv.meanfield.heads import (TWO_PI, check_gamma, check_loop_number, check_noise,
                                      draw_heading_noise, draw_initial_turning,
                                      draw_turning_flips, fill_head_path)
-from wormenv.meanfield.winding import (_check_contact, lattice_geometry, lattice_period,
+from wormenv.meanfield.winding import (check_contact, lattice_geometry, lattice_period,
                                        tangled_count_kernel)
 
 DEFAULT_NOISE = 0.4            # D_R / alpha
@@ -50,9 +50,11 @@ CRITICAL_TANGLING_INDEX = 2.0  # T*, eq. 14
 MAX_TURN_STEP = 0.2
 MAX_PATH_STEP = 0.1
 
-#: Trajectories are drawn and run in blocks of this many; fixed, so results never depend on
-#: how the work is split.
+#: Trajectories are drawn and run in blocks of at most this many, and of at most
+#: BLOCK_NUMBERS Brownian increments in all (memory); both depend only on the parameters, so
+#: results never depend on how the work is split.
 BLOCK = 256
+BLOCK_NUMBERS = 4_000_000
 
 #: The supplement's eight gait points (sec. 2.5, Fig. S10A): (gamma, R, tangles?).
 GAIT_POINTS = (
@@ -71,7 +73,7 @@ class TanglingIndex(NamedTuple):
 def default_time_step(loop_number: float, contact: float = DEFAULT_CONTACT) -> float:
     """dt = min(MAX_TURN_STEP, MAX_PATH_STEP * (3 r / l) / R) in units of 1/alpha."""
     loop_number = check_loop_number(loop_number)
-    contact = _check_contact(contact)
+    contact = check_contact(contact)
     return min(MAX_TURN_STEP, MAX_PATH_STEP * min(1.0, 3.0 * contact) / loop_number)
 
 
@@ -103,14 +105,14 @@ def _as_seed_sequence(seed) -> np.random.SeedSequence:
 
 def _check_common(noise, contact, length, lattice, n_traj):
     noise = check_noise(noise)
-    contact = _check_contact(contact)
+    contact = check_contact(contact)
     length = check_range("length", check_positive("length", length), 0.0, 1e4)
     lattice_geometry(lattice)
     n_traj = check_int("n_traj", n_traj, lo=2, hi=100_000_000)
     return noise, contact, length, n_traj
 
 
-def _steps(gamma, loop_number, length, contact, dt):
+def _steps(loop_number, length, contact, dt):
     t_end = length / loop_number
     if dt is None:
         dt = default_time_step(loop_number, contact)
@@ -130,14 +132,15 @@ def tangled_counts(gamma: float, loop_number: float, *, noise: float = DEFAULT_N
     gamma = check_gamma(gamma)
     loop_number = check_loop_number(loop_number)
     noise, contact, length, n_traj = _check_common(noise, contact, length, lattice, n_traj)
-    t_end, dt, n_steps = _steps(gamma, loop_number, length, contact, dt)
+    t_end, dt, n_steps = _steps(loop_number, length, contact, dt)
     rng = np.random.default_rng(_as_seed_sequence(seed))
     hy, off = lattice_geometry(lattice)
     cell = np.array(lattice_period(lattice))
     amplitude = math.sqrt(2.0 * noise * dt)
     out = np.empty(n_traj, dtype=np.int64)
-    for start in range(0, n_traj, BLOCK):
-        b = min(BLOCK, n_traj - start)
+    block = max(1, min(BLOCK, BLOCK_NUMBERS // n_steps))
+    for start in range(0, n_traj, block):
+        b = min(block, n_traj - start)
         x0 = rng.random((b, 2)) * cell
         theta0 = rng.uniform(0.0, TWO_PI, size=b)
         sign0 = draw_initial_turning(rng, b)
@@ -243,7 +246,7 @@ def phase_diagram(gammas=None, loop_numbers=None, *, noise: float = DEFAULT_NOIS
     noise, contact, length, n_traj = _check_common(noise, contact, length, lattice, n_traj)
     jobs = (os.cpu_count() or 1) if jobs is None else check_int("jobs", jobs, lo=1, hi=1024)
     for r in loop_numbers:       # fail fast on a bad dt or too many steps
-        _steps(1.0, r, length, contact, dt)
+        _steps(r, length, contact, dt)
     root = _as_seed_sequence(seed)
     children = np.random.SeedSequence(root.entropy, spawn_key=root.spawn_key).spawn(
         gammas.size * loop_numbers.size)

@@ -198,7 +198,8 @@ def winding_by_angle_sum(path, points):
 
 
 # --- user-facing functions -----------------------------------------------------------------
-def _check_contact(contact) -> float:
+def check_contact(contact) -> float:
+    """The contact threshold r / l: finite, in (0, 100]."""
     return check_range("contact", check_positive("contact", contact), 0.0, 100.0)
 
 
@@ -214,7 +215,7 @@ def contact_winding(path, *, contact: float = 1.0 / 3.0, lattice: str = "square"
     ([[0.0, 0.0]], [1.0])
     """
     path = as_points("path", path, dim=2, min_points=2)
-    contact = _check_contact(contact)
+    contact = check_contact(contact)
     hy, off = lattice_geometry(lattice)
     ci, cj, w = contact_winding_kernel(path, hy, off, contact)
     pts = np.stack([ci + off * (cj & 1), cj * hy], axis=-1).astype(np.float64)
@@ -232,7 +233,7 @@ def tangled_count(path, *, contact: float = 1.0 / 3.0, lattice: str = "square") 
     """Number of lattice points with cW_p >= 1: the summand of the tangling index, eq. 13."""
     path = as_points("path", path, dim=2, min_points=2)
     hy, off = lattice_geometry(lattice)
-    return int(tangled_count_kernel(path, hy, off, _check_contact(contact)))
+    return int(tangled_count_kernel(path, hy, off, check_contact(contact)))
 
 
 class WindingAccumulator:
@@ -252,7 +253,7 @@ class WindingAccumulator:
     def __init__(self, start, *, contact: float = 1.0 / 3.0, lattice: str = "square",
                  capacity: int = 1024):
         self._hy, self._off = lattice_geometry(lattice)
-        self.contact = _check_contact(contact)
+        self.contact = check_contact(contact)
         self.lattice = lattice
         self._buf = np.empty((max(2, int(capacity)), 2))
         self._buf[0] = as_points("start", np.reshape(np.asarray(start, float), (1, -1)),
