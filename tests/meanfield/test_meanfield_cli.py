@@ -20,7 +20,7 @@ def test_subcommands_are_registered_with_func():
 
 def test_phase_diagram_command_writes_figure_and_grid(tmp_path, capsys):
     out, grid = tmp_path / "pd.png", tmp_path / "pd.npz"
-    rc = main(["phase-diagram", "--out", str(out), "--gammas", "0.1,0.5,2",
+    rc = main(["phase-diagram", "--out", str(out), "--gammas", "0.1,0.5", "2",
                "--loop-numbers", "lin:1:3:3", "--n-traj", "40", "--jobs", "2", "--quiet",
                "--save", str(grid), "--lattice", "triangular"])
     assert rc == 0

@@ -26,7 +26,9 @@ def _phase_diagram(args) -> int:
     from wormenv.meanfield.plot import plot_phase_diagram
     from wormenv.meanfield.tangling import phase_diagram
 
-    diagram = phase_diagram(args.gammas, args.loop_numbers, noise=args.noise,
+    gammas = [v for group in args.gammas for v in group]
+    loop_numbers = [v for group in args.loop_numbers for v in group]
+    diagram = phase_diagram(gammas, loop_numbers, noise=args.noise,
                             contact=args.contact, length=args.length, lattice=args.lattice,
                             n_traj=args.n_traj, seed=args.seed, jobs=args.jobs,
                             progress=not args.quiet)
@@ -76,10 +78,13 @@ def register(subparsers) -> None:
                     "chirality numbers gamma and loop numbers R and draw it with the T* = 2 "
                     "contour and the supplement's eight gait points.")
     p.add_argument("--out", required=True, help="image file to write (png, pdf, svg)")
-    p.add_argument("--gammas", type=_floats, default=list(default_gammas()),
-                   help="gamma values: 'a,b,c' or geom:start:stop:count (default geom:0.03:10:30)")
-    p.add_argument("--loop-numbers", type=_floats, default=list(default_loop_numbers()),
-                   help="R values: 'a,b,c' or lin:start:stop:count (default lin:0.5:4:30)")
+    p.add_argument("--gammas", type=_floats, nargs="+", default=[list(default_gammas())],
+                   help="gamma values: 'a b c', 'a,b,c' or geom:start:stop:count "
+                        "(default geom:0.03:10:30)")
+    p.add_argument("--loop-numbers", type=_floats, nargs="+",
+                   default=[list(default_loop_numbers())],
+                   help="R values: 'a b c', 'a,b,c' or lin:start:stop:count "
+                        "(default lin:0.5:4:30)")
     p.add_argument("--n-traj", type=int, default=1000, help="trajectories per grid point")
     p.add_argument("--lattice", choices=("square", "triangular"), default="square")
     p.add_argument("--noise", type=float, default=DEFAULT_NOISE, help="D_R / alpha")
