@@ -14,10 +14,10 @@ from wormenv.meanfield.tangling import (CRITICAL_TANGLING_INDEX, GAIT_POINTS,
 @pytest.mark.parametrize("gamma,loop,tangles", GAIT_POINTS)
 def test_eight_gait_points_fall_on_the_right_side_of_t_star(gamma, loop, tangles):
     """Sec. 2.5 / Fig. S10A: the simulated tangling gaits have T > 2, the untangling ones
-    T < 2, each by more than 2.5 standard errors."""
-    mean, sem = tangling_index(gamma, loop, n_traj=4000, seed=2023)
+    T < 2, each by more than 3 standard errors."""
+    mean, sem = tangling_index(gamma, loop, n_traj=8000, seed=2023)
     margin = (mean - CRITICAL_TANGLING_INDEX) * (1 if tangles else -1)
-    assert margin > 2.5 * sem, (gamma, loop, mean, sem)
+    assert margin > 3 * sem, (gamma, loop, mean, sem)
 
 
 @pytest.mark.parametrize("loop", [1.0, 2.0, 3.0])
