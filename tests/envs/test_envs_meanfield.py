@@ -189,14 +189,14 @@ def test_render_rgb_array_and_record_video(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
     env = RecordVideo(gym.make("MeanFieldTangle-v0", render_mode="rgb_array", width=64,
-                               height=64), str(tmp_path), episode_trigger=lambda e: True,
+                               height=64), str(tmp_path / "videos"), episode_trigger=lambda e: True,
                       disable_logger=True)
     env.reset(seed=0)
     truncated = False
     while not truncated:
         *_, truncated, _ = env.step(env.action_space.sample())
     env.close()
-    assert list(tmp_path.glob("*.mp4"))
+    assert list((tmp_path / "videos").glob("*.mp4"))
 
 
 @pytest.mark.parametrize("lattice", ["square", "triangular"])

@@ -174,3 +174,27 @@ def test_observation_table_against_numpy():
     assert obs[56] == pytest.approx(world.stats.total_contact_link, abs=1e-5)
     assert obs[58] == pytest.approx(20 / env.max_steps)
     assert obs[59:61] == pytest.approx([1.0, 0.5])
+
+
+def test_untangle_success_terminates_with_bonus():
+    # separate straight worms are out of any tangle: the first step succeeds
+    env = gym.make("WormUntangle-v0", ic="8_worms", preset="paper-slow", success_bonus=5.0)
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(np.array([0.0, 0.0], np.float32))
+    assert terminated and not truncated and info["success"] and not info["unstable"]
+    assert info["reward_success"] == 5.0
+    assert reward == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))
+
+
+def test_record_video(tmp_path):
+    pytest.importorskip("moviepy", reason="RecordVideo needs moviepy (not a project dependency)")
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(gym.make("WormTangle-v0", render_mode="rgb_array", width=64, height=64,
+                               **SMALL), str(tmp_path / "videos"), disable_logger=True)
+    env.reset(seed=0)
+    truncated = False
+    while not truncated:
+        *_, truncated, _ = env.step(env.action_space.sample())
+    env.close()
+    assert list((tmp_path / "videos").glob("*.mp4"))
