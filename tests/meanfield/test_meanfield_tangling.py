@@ -111,3 +111,31 @@ def test_phase_diagram_bad_axes():
         phase_diagram([1.0], [np.nan], n_traj=10)
     with pytest.raises(ValueError, match="jobs"):
         phase_diagram([1.0], [1.0], n_traj=10, jobs=0)
+
+
+def test_longer_worms_tangle_more():
+    """Sec. 2.4.1: a larger L / l gives the head more time to wind about points."""
+    values = [tangling_index(0.8, 2.0, length=L, n_traj=2000, seed=12) for L in (12, 25, 50)]
+    for shorter, longer in zip(values, values[1:]):
+        assert longer.mean - shorter.mean > 4 * math.hypot(shorter.sem, longer.sem)
+
+
+def test_critical_gamma_interpolates_in_log_gamma():
+    from wormenv.meanfield.tangling import PhaseDiagram
+    g = np.array([0.1, 1.0, 10.0])
+    mean = np.array([[1.0, 3.0, 4.0],      # crosses halfway between 0.1 and 1 in log
+                     [2.5, 3.0, 3.5],      # above at the first gamma
+                     [0.5, 1.0, 1.5]])     # never
+    d = PhaseDiagram(gammas=g, loop_numbers=np.array([1.0, 2.0, 3.0]), mean=mean,
+                     sem=np.zeros_like(mean), noise=0.4, contact=1 / 3, length=25.0,
+                     lattice="square", n_traj=2, entropy=0)
+    crit = d.critical_gamma()
+    assert crit[0] == pytest.approx(math.sqrt(0.1))
+    assert crit[1] == -np.inf and crit[2] == np.inf
+    np.testing.assert_array_equal(d.tangles(), mean > 2)
+
+
+def test_progress_bar_path(capsys):
+    d = phase_diagram([1.0, 2.0], [2.0], n_traj=20, seed=0, jobs=2, progress=True)
+    assert d.mean.shape == (1, 2)
+    assert "phase diagram" in capsys.readouterr().err

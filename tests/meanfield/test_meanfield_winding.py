@@ -101,3 +101,24 @@ def test_bad_input():
         tangled_count(np.zeros((3, 2)), contact=0.0)
     with pytest.raises(ValueError, match="point"):
         WindingAccumulator((0, 0)).append((np.inf, 0))
+
+
+def _distance_to_path(points, path):
+    a, b = path[:-1], path[1:]
+    e = b - a
+    s = np.clip(np.einsum("kij,ij->ki", points[:, None] - a, e) / np.sum(e * e, axis=1), 0, 1)
+    return np.linalg.norm(a + s[..., None] * e - points[:, None], axis=2).min(axis=1)
+
+
+def test_grid_aligned_paths_agree_with_angle_sum():
+    """Vertices exactly on row lines and segments lying along them (the half-open convention)
+    still give the angle-sum winding for every contacted point off the path; points the path
+    runs through get a finite number."""
+    path = np.array([[-0.5, 0.0], [0.5, 0.0], [0.5, -0.5], [1.5, -0.5], [1.5, 1.0],
+                     [-0.5, 1.0], [-0.5, 0.0], [0.5, 0.0], [0.5, 2.0], [-1.0, 2.0]])
+    for lattice in sorted(LATTICES):
+        pts, w = contact_winding(path, contact=0.6, lattice=lattice)
+        assert len(pts) > 5 and np.all(np.isfinite(w))
+        off = _distance_to_path(pts, path) > 1e-9
+        assert off.sum() >= 4
+        np.testing.assert_allclose(w[off], winding_numbers(path, pts[off]), atol=1e-12)
