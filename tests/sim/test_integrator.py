@@ -143,7 +143,7 @@ def test_scheme_is_second_order_on_a_damped_oscillator():
 
 def test_stability_bound_admits_the_presets_and_scales_with_stiffness():
     slow, fast = preset("paper-slow"), preset("paper-fast")
-    k_wall = slow.worm.stretching_stiffness / slow.worm.edge_length
+    k_wall = 2 * slow.worm.stretching_stiffness / slow.worm.edge_length
     bound = it.stability_bound(slow.worm, k_wall)
     assert slow.dt < bound < 2 * slow.dt
     assert fast.dt < it.stability_bound(fast.worm, 10 * k_wall, vertex_contact=True)

@@ -225,3 +225,69 @@ def test_blow_up_raises_and_keeps_the_last_good_state():
     np.testing.assert_array_equal(sim.velocities, kicked_v)
     assert sim.time == t
     assert np.all(np.isfinite(sim.positions)) and np.all(np.isfinite(good_v))
+
+
+# --- topology: contact models ---------------------------------------------------------------
+def crossing_pair(gap=1.6):
+    """Worm 0 along x, worm 1 along y just above it (z gap ``gap`` mm), pressed together."""
+    worm = preset("paper-slow").worm
+    s = np.linspace(-0.5 * worm.length, 0.5 * worm.length, worm.n_vertices)
+    x = np.zeros((2, worm.n_vertices, 3))
+    x[0, :, 0] = s
+    x[0, :, 2] = 3.0
+    x[1, :, 0] = 0.3
+    x[1, :, 1] = s
+    x[1, :, 2] = 3.0 + gap
+    return x
+
+
+def linking_history(model, steps=300, speed=150.0):
+    from wormenv.topology import linking_number
+
+    fid = Fidelity(noise=False, friction=False, contact_model=model, dt_factor=0.5)
+    sim = Simulator(passive(), crossing_pair(), scene="free", fidelity=fid, seed=0)
+    sim._v[0, :, 2] = speed                  # a head-on squeeze at 2 x 150 mm/s
+    sim._v[1, :, 2] = -speed
+    lk = [linking_number(sim._x[0], sim._x[1])]
+    for _ in range(steps):
+        sim.step()
+        lk.append(linking_number(sim._x[0], sim._x[1]))
+    return np.array(lk), sim
+
+
+def test_segment_contact_never_lets_worms_pass_through():
+    lk, sim = linking_history("segment")
+    assert np.abs(np.diff(lk)).max() < 0.1          # Lk never jumps by ~1
+    assert np.all(lk < 0)                           # worm 1 stays on its side
+    x = sim.positions
+    mid = x.shape[1] // 2
+    assert x[1, mid, 2] > x[0, mid, 2] + 1.0        # still above at the crossing
+    assert sim.energy()["link_contact"] >= 0
+
+
+def test_paper_contact_lets_crossing_worms_pass_through():
+    """The authors' weight |e_i . e_j| vanishes for links at right angles (reference README):
+    the same squeeze ends with the worms through each other, Lk jumping by about 1."""
+    lk, _ = linking_history("paper")
+    assert np.abs(np.diff(lk)).max() > 0.8
+
+
+@pytest.mark.parametrize("friction", [False, True])
+def test_energy_never_rises_through_a_segment_contact(friction):
+    """Elastic + contact + kinetic energy of two squeezed worms (segment contact, an exact
+    gradient; friction dissipates), step by step at a quarter of the paper's dt."""
+    fid = Fidelity(noise=False, friction=friction, contact_model="segment", dt_factor=0.25)
+    x = crossing_pair(gap=1.3)
+    sim = Simulator(passive(), x, scene="free", fidelity=fid, seed=0)
+    sim._v[0, 15:27, 2] = 100.0
+    sim._v[1, 15:27, 2] = -100.0
+    energies, contact = [sim.energy()["total"]], 0.0
+    for _ in range(600):
+        sim.step()
+        e = sim.energy()
+        energies.append(e["total"])
+        contact = max(contact, e["link_contact"])
+    assert contact > 0.05 * energies[0]             # the contact did take up energy
+    rises = np.diff(energies)
+    assert rises.max() <= 1e-11 * energies[0], rises.max()
+    assert ("friction" in sim.active_terms) == friction

@@ -10,9 +10,10 @@ the energy balance. The wall radius is the authors' one (vertex centres stay wit
 the floor is at z = h (the worm's surface rests on z = 0). The projection is kept as
 ``walls="projection"`` for comparison with their runs.
 
-The default stiffness k is the stretching spring EA / l0 of one link: stiff enough that a worm
-pushed by its head force q sinks less than q l0 / EA (about 0.04 mm at paper-slow), soft enough
-not to tighten the time-step bound much (see `integrator.stability_bound`).
+The default stiffness k is twice the stretching spring EA / l0 of one link: a head pushing with
+q sinks q l0 / (2 EA) (0.02 mm at paper-slow), a pile of worms pressing on the wall a few times
+that (at most 0.07 mm = 0.14 h in the reference runs), and the time-step bound tightens by 3 %
+only (see `integrator.stability_bound`).
 
 A scene pays only for the boundaries it has: ``free`` computes none, ``periodic`` none either
 (it only sets the box that contact search wraps by), ``dish`` the floor and the wall.
@@ -39,7 +40,7 @@ class Scene:
     ``dish_radius`` (mm) None takes the initial condition's. ``floor`` switches the floor of a
     dish off (a bare cylinder). ``box`` (Lx, Ly, Lz) in mm for a periodic box with its corner at
     the origin. ``walls``: ``soft`` (penalty energy) or ``projection`` (the authors'). Wall
-    stiffness in uN/mm; None takes EA / l0.
+    stiffness in uN/mm; None takes 2 EA / l0.
     """
 
     kind: str = "dish"

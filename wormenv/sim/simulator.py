@@ -39,6 +39,8 @@ from wormenv.sim.fidelity import Fidelity, as_fidelity
 # A vertex moving further than this fraction of the worm radius in one step is a blow-up: at the
 # paper's speeds a head moves about 0.08 h per step.
 MAX_STEP_FRACTION = 0.5
+# Soft walls: stiffness in units of the stretching spring EA / l0 of one link.
+WALL_STIFFNESS_FACTOR = 2.0
 # Verlet skin of the contact pair lists, in worm radii.
 SKIN_FRACTION = 1.0
 # Deepest overlap allowed between two initial worms: link midpoints closer than this many h.
@@ -172,7 +174,8 @@ class Simulator:
                                 and self.link_model != "none")
         s = self.scene
         self.wall_stiffness = (s.wall_stiffness if s.wall_stiffness is not None
-                               else worm.stretching_stiffness / self.rest_length)
+                               else WALL_STIFFNESS_FACTOR * worm.stretching_stiffness
+                               / self.rest_length)
         self.soft_walls = s.walls == "soft"
         wall_k = self.wall_stiffness if (s.kind == "dish" and self.soft_walls) else 0.0
         self.dt_bound = it.stability_bound(worm, wall_k, self.vertex_contact_on)
