@@ -9,6 +9,7 @@ Numbers are printed; docs/meanfield.md quotes them with the machine and date.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 
@@ -25,13 +26,14 @@ def bench_phase_diagram(n_gamma: int, n_r: int, n_traj: int, jobs: int, seed: in
     # compile (or load the cache) outside the timing
     tangling_index(1.0, 1.0, n_traj=2, seed=0)
     gammas, rs = default_gammas(n_gamma), default_loop_numbers(n_r)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     pd = phase_diagram(gammas, rs, n_traj=n_traj, seed=seed, jobs=jobs, progress=False)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     steps = n_gamma * n_traj * sum(int(np.ceil(25.0 / r / default_time_step(r))) for r in rs)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"phase diagram {n_r} R x {n_gamma} gamma x {n_traj} trajectories, jobs={jobs}, "
-          f"seed={seed}: {wall:.1f} s wall ({steps:.3g} head steps, "
-          f"{wall / steps * 1e9 * jobs:.0f} ns per step per core)")
+          f"seed={seed}: {wall:.1f} s wall, {cpu:.1f} s CPU ({steps:.3g} head steps, "
+          f"{cpu / steps * 1e9:.0f} ns CPU per step; load average {load:.1f})")
     print(f"  T range {pd.mean.min():.2f} .. {pd.mean.max():.2f}; "
           f"critical gamma at R = {rs[0]:.2f}, {rs[n_r // 2]:.2f}, {rs[-1]:.2f}: "
           + ", ".join(f"{g:.3f}" for g in pd.critical_gamma()[[0, n_r // 2, -1]]))

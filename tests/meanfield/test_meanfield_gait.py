@@ -109,6 +109,15 @@ def test_trackmate_round_trip(tmp_path, two_tracks):
         assert via_file.speed == pytest.approx(direct.speed, rel=1e-9)
 
 
+def test_uncalibrated_trackmate_times_with_dt(tmp_path, two_tracks):
+    """POSITION_T in frames (no calibration): --dt turns frame numbers into seconds."""
+    path = tmp_path / "frames.csv"
+    write_trackmate(path, two_tracks, 1.0)
+    track = read_trackmate_csv(path)[7]
+    e = estimate_track_gait(track, 0.1, dt=DT)
+    assert e.alpha == pytest.approx(estimate_gait(two_tracks[7], DT, 0.1).alpha, rel=1e-9)
+
+
 def test_trackmate_one_header_row_and_missing_frames(tmp_path, two_tracks):
     path = tmp_path / "old.csv"
     write_trackmate(path, two_tracks, DT, four_rows=False, drop={(0, 100), (0, 101), (7, 5)})

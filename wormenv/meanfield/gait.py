@@ -131,19 +131,25 @@ def estimate_gait(track, dt: float, cutoff: float, spacing: float | None = None,
 # --- readers -------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Track:
-    """One tracked head: times ``t`` (m,) in seconds and positions ``xy`` (m, 2)."""
+    """One tracked head: times ``t`` (m,), positions ``xy`` (m, 2) and, from TrackMate, the
+    frame numbers ``frame`` (m,) (None for plain t,x,y files)."""
 
     t: np.ndarray
     xy: np.ndarray
+    frame: np.ndarray | None = None
 
     def uniform(self, dt: float | None = None) -> tuple[np.ndarray, float]:
         """Positions on a uniform time grid and its step.
 
-        With ``dt`` None the step is the median spacing of ``t``; missing frames (gaps that
-        are whole multiples of the step) are filled by linear interpolation. Irregular
-        sampling raises ValueError.
+        With ``dt`` None the step is the median spacing of ``t``. With ``dt`` given, times are
+        ``frame * dt`` when frame numbers are known (so an uncalibrated TrackMate export, whose
+        POSITION_T counts frames, works), else ``t`` must be on a grid of ``dt``. Missing frames
+        (gaps that are whole multiples of the step) are filled by linear interpolation;
+        irregular sampling raises ValueError.
         """
         t = self.t
+        if dt is not None and self.frame is not None:
+            t = self.frame * check_positive("dt", dt)
         if t.size < 2:
             raise ValueError("a track needs at least 2 time points")
         steps = np.diff(t)
@@ -213,7 +219,8 @@ def read_trackmate_csv(path) -> dict[int, Track]:
     tracks = {}
     for track_id, spots in sorted(data.items()):
         arr = np.array(sorted(spots), dtype=float)
-        tracks[track_id] = Track(t=arr[:, 1].copy(), xy=np.ascontiguousarray(arr[:, 2:4]))
+        tracks[track_id] = Track(t=arr[:, 1].copy(), xy=np.ascontiguousarray(arr[:, 2:4]),
+                                 frame=arr[:, 0].copy())
     return tracks
 
 
