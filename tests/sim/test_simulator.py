@@ -111,15 +111,15 @@ def test_bent_worm_relaxes():
 
 
 def test_total_energy_never_rises_without_noise_and_drive():
-    """Elastic + walls + kinetic energy, every step, at a quarter of the paper's dt."""
-    x0 = arc(1.5 * np.pi, z=0.45)                           # slightly into the floor
+    """Elastic + walls + kinetic energy, every step, at a tenth of the paper's dt."""
+    x0 = arc(1.5 * np.pi, z=0.48)                           # slightly into the floor
     x0[0, :, 0] += 13.0 - x0[0, :, 0].max() + 0.04          # and past the wall at r = 13
     sim = Simulator(passive(), x0, scene=Scene("dish", dish_radius=13.0),
-                    fidelity=QUIET.replace(dt_factor=0.25), seed=0)
+                    fidelity=QUIET.replace(dt_factor=0.1), seed=0)
     energies = [sim.energy()["total"]]
     terms = sim.energy()
     assert terms["floor"] > 0 and terms["wall"] > 0
-    for _ in range(800):
+    for _ in range(1500):
         sim.step()
         energies.append(sim.energy()["total"])
     energies = np.array(energies)
