@@ -108,10 +108,11 @@ def head_step(x, y, theta, dtheta, loop_number, dt):
     R dt sin(dtheta/2) / (dtheta/2) along the mid-angle. Returns (x, y, theta) at the end.
     """
     half = 0.5 * dtheta
-    if abs(half) > 1e-6:
-        shrink = math.sin(half) / half
+    h2 = half * half
+    if h2 < 0.0625:     # |half| < 1/4: Taylor series of sin(h)/h, error < 5e-10, no sin call
+        shrink = 1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0))
     else:
-        shrink = 1.0 - half * half / 6.0
+        shrink = math.sin(half) / half
     mid = theta + half
     step = loop_number * dt * shrink
     return x + step * math.cos(mid), y + step * math.sin(mid), theta + dtheta
