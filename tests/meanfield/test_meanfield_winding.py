@@ -101,6 +101,8 @@ def test_bad_input():
         tangled_count(np.zeros((3, 2)), contact=0.0)
     with pytest.raises(ValueError, match="point"):
         WindingAccumulator((0, 0)).append((np.inf, 0))
+    with pytest.raises(ValueError, match="bounding box"):
+        tangled_count(np.array([[0.0, 0.0], [1e5, 1e5]]))
 
 
 def _distance_to_path(points, path):

@@ -106,7 +106,7 @@ def _as_seed_sequence(seed) -> np.random.SeedSequence:
 def _check_common(noise, contact, length, lattice, n_traj):
     noise = check_noise(noise)
     contact = check_contact(contact)
-    length = check_range("length", check_positive("length", length), 0.0, 1e4)
+    length = check_range("length", check_positive("length", length), 0.0, 1e3)
     lattice_geometry(lattice)
     n_traj = check_int("n_traj", n_traj, lo=2, hi=100_000_000)
     return noise, contact, length, n_traj

@@ -198,6 +198,19 @@ def winding_by_angle_sum(path, points):
 
 
 # --- user-facing functions -----------------------------------------------------------------
+#: The kernels keep two arrays over the lattice cells of the path's bounding box; beyond this
+#: many cells a path is refused rather than exhausting memory.
+MAX_BOX_CELLS = 50_000_000
+
+
+def _check_extent(path: np.ndarray, contact: float, row_spacing: float) -> None:
+    span = np.ptp(path, axis=0)
+    cells = (span[0] + 2 * contact + 6) * (span[1] / row_spacing + 2 * contact + 4)
+    if cells > MAX_BOX_CELLS:
+        raise ValueError(f"path spans {span[0]:.3g} x {span[1]:.3g} lattice spacings; its "
+                         f"bounding box must cover at most {MAX_BOX_CELLS:.0e} lattice cells")
+
+
 def check_contact(contact) -> float:
     """The contact threshold r / l: finite, in (0, 100]."""
     return check_range("contact", check_positive("contact", contact), 0.0, 100.0)
@@ -217,6 +230,7 @@ def contact_winding(path, *, contact: float = 1.0 / 3.0, lattice: str = "square"
     path = as_points("path", path, dim=2, min_points=2)
     contact = check_contact(contact)
     hy, off = lattice_geometry(lattice)
+    _check_extent(path, contact, hy)
     ci, cj, w = contact_winding_kernel(path, hy, off, contact)
     pts = np.stack([ci + off * (cj & 1), cj * hy], axis=-1).astype(np.float64)
     return pts.reshape(-1, 2), w
@@ -233,7 +247,9 @@ def tangled_count(path, *, contact: float = 1.0 / 3.0, lattice: str = "square") 
     """Number of lattice points with cW_p >= 1: the summand of the tangling index, eq. 13."""
     path = as_points("path", path, dim=2, min_points=2)
     hy, off = lattice_geometry(lattice)
-    return int(tangled_count_kernel(path, hy, off, check_contact(contact)))
+    contact = check_contact(contact)
+    _check_extent(path, contact, hy)
+    return int(tangled_count_kernel(path, hy, off, contact))
 
 
 class WindingAccumulator:
@@ -282,6 +298,7 @@ class WindingAccumulator:
         """(points (k, 2), winding (k,)) of the lattice points in contact so far."""
         if self._n < 2:
             return np.zeros((0, 2)), np.zeros(0)
+        _check_extent(self._buf[:self._n], self.contact, self._hy)
         ci, cj, w = contact_winding_kernel(self._buf[:self._n], self._hy, self._off,
                                            self.contact)
         pts = np.stack([ci + self._off * (cj & 1), cj * self._hy], axis=-1).astype(float)
@@ -290,5 +307,6 @@ class WindingAccumulator:
     def tangled_count(self) -> int:
         if self._n < 2:
             return 0
+        _check_extent(self._buf[:self._n], self.contact, self._hy)
         return int(tangled_count_kernel(self._buf[:self._n], self._hy, self._off,
                                         self.contact))
