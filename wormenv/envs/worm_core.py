@@ -25,7 +25,7 @@ TASKS = ("tangle", "untangle")
 SCENES = ("dish", "free")
 SUCCESS_MODES = ("agent", "all")
 FIDELITIES = ("fast", "paper", "accurate")
-# default sim steps per control step: alpha dt_c = 0.063 at paper-slow, and 200 env steps/s
+# default sim steps per control step: alpha dt_c = 0.05 at paper-slow, and >= 200 env steps/s
 DEFAULT_SUBSTEPS = 16
 TOPOLOGY_KEYS = ("total_contact_link", "tangled_fraction", "own_contact_link")
 FAR = 4.0   # where absent neighbours sit (units of L/4 = 10 mm): beyond any contact
