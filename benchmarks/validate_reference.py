@@ -66,12 +66,13 @@ def main(argv=None):
                                         fidelity=fid)
             t0 = time.perf_counter()
             try:
-                traj = sim.run(args.steps * sim.dt, every_steps=FRAME_STEPS)
+                # 75 ms frames whatever the fidelity's dt
+                traj = sim.run(args.steps * params.dt, record_every=FRAME_STEPS * params.dt)
             except SimulationUnstable as exc:
                 print(f"{fid} seed {seed}: unstable: {exc}")
                 continue
             wall = time.perf_counter() - t0
-            m = measure(traj.positions, FRAME_STEPS * sim.dt, sim.scene.dish_radius,
+            m = measure(traj.positions, traj.times[1] - traj.times[0], sim.scene.dish_radius,
                         sim.rest_length)
             results.append(m)
             print(row(f"{fid} seed {seed}", m, f"{wall:5.1f} s"), flush=True)

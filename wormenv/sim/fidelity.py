@@ -6,7 +6,7 @@ stepping (a factor on the preset's dt and the velocity solver). Three presets ru
 careful:
 
 - ``fast``: the authors' model with friction lagged by one step (one block-tridiagonal solve
-  per step, no iteration); the cheapest setting that keeps the paper's model; for RL.
+  per step, no iteration) and uniform instead of Gaussian force-noise impulses; for RL.
 - ``paper``: the authors' model and scheme: link-link contact as they coded it (midpoint
   distance, weight |e_i . e_j|), friction implicit in the new velocity, solved by conjugate
   gradients to a tolerance.
@@ -21,6 +21,7 @@ from wormenv._validate import check_int, check_range
 
 CONTACT_MODELS = ("paper", "segment", "none")
 INTEGRATORS = ("implicit-cg", "implicit-lagged", "implicit-sweeps")
+NOISE_DISTRIBUTIONS = ("gaussian", "uniform")
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,11 @@ class Fidelity:
     - ``implicit-sweeps``: the same iteration stopped after ``sweeps`` steps;
     - ``implicit-lagged``: friction from the previous velocity (explicit), the per-worm
       tridiagonal part implicit: one direct solve.
+
+    ``noise_distribution``: the per-step force-noise impulses are ``gaussian`` or ``uniform``
+    with the same mean and variance. Both give the white noise of eq. 6a in the limit of small
+    dt (an Euler scheme keeps its weak order with any increments of matching first moments,
+    Kloeden and Platen sec. 14.1); uniform numbers cost a fifth to draw.
     """
 
     twist: bool = False
@@ -49,6 +55,7 @@ class Fidelity:
     solver_tol: float = 1e-8
     sweeps: int = 2
     max_iter: int = 200
+    noise_distribution: str = "gaussian"
     name: str = "custom"
 
     def __post_init__(self):
@@ -60,6 +67,9 @@ class Fidelity:
         if self.contact_model not in CONTACT_MODELS:
             raise ValueError(f"contact_model must be one of {CONTACT_MODELS}, "
                              f"got {self.contact_model!r}")
+        if self.noise_distribution not in NOISE_DISTRIBUTIONS:
+            raise ValueError(f"noise_distribution must be one of {NOISE_DISTRIBUTIONS}, "
+                             f"got {self.noise_distribution!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.n_edges is not None:
@@ -81,7 +91,7 @@ class Fidelity:
 
 
 FIDELITY_PRESETS = {
-    "fast": Fidelity(integrator="implicit-lagged", name="fast"),
+    "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
     "paper": Fidelity(name="paper"),
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
                          twist=False, name="accurate"),

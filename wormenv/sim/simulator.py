@@ -217,6 +217,7 @@ class Simulator:
         self._a_new = np.zeros(shape)
         self._forces = np.zeros(shape)
         self._energy_out = np.zeros(len(ENERGY_TERMS))
+        self._x_ref = np.zeros(shape)
         self._friction_pairs = None
 
     def _head_angles(self, x):
@@ -254,7 +255,15 @@ class Simulator:
 
     # ------------------------------------------------------------------ random numbers
     def _draw_block(self):
-        self._normals = self.rng.standard_normal((self._block, self._n_normals))
+        nf = self._n_force_normals
+        if self.fidelity.noise_distribution == "uniform" and nf:
+            # uniform on [-sqrt 3, sqrt 3]: mean 0, variance 1, five times cheaper to draw
+            self._normals = np.empty((self._block, self._n_normals))
+            u = self.rng.random((self._block, nf))
+            self._normals[:, :nf] = (2.0 * u - 1.0) * math.sqrt(3.0)
+            self._normals[:, nf:] = self.rng.standard_normal((self._block, self._n_normals - nf))
+        else:
+            self._normals = self.rng.standard_normal((self._block, self._n_normals))
         self._uniforms = self.rng.random((self._block, self.n_worms))
         self._cursor = 0
 
@@ -271,7 +280,7 @@ class Simulator:
     # ------------------------------------------------------------------ pair lists
     def _rebuild_pairs(self, x):
         """Verlet pair lists at ``x``: every pair within the contact range plus the skin."""
-        self._moved = 0.0
+        self._x_ref[:] = x
         if self.link_model == "none":
             self._link_pairs = np.zeros((0, 4), dtype=np.int64)
         else:
@@ -352,7 +361,7 @@ class Simulator:
             self.dt, self.rest_length, worm.stretching_stiffness, worm.bending_stiffness,
             self.K, worm.contact_stiffening, self.h_link, self.h_vertex, worm.radius,
             _LINK_MODELS[self.link_model], self.vertex_contact_on, self._link_pairs,
-            self._vertex_pairs, self._moved, self.skin, self.link_exclude,
+            self._vertex_pairs, self._x_ref, self.skin, self.link_exclude,
             wall_mode, s.has_floor, s.dish_radius if s.dish_radius is not None else 0.0,
             self.wall_stiffness,
             self._noise_amp, self._normals, self._uniforms, self._cursor, self._n_force_normals,
@@ -362,7 +371,7 @@ class Simulator:
             self.friction_on, _INTEGRATORS[self.fidelity.integrator], self.solver.tol,
             self.fidelity.max_iter, self.fidelity.sweeps, self.solver.scale,
             MAX_STEP_FRACTION * worm.radius)
-        (done, status, self._cursor, self._moved, self._x, self._v, self._a, self._x_new,
+        (done, status, self._cursor, self._x, self._v, self._a, self._x_new,
          self._v_new, self._a_new, self._link_pairs, self._vertex_pairs,
          self.solver.last_iterations) = out
         self._steps += done
@@ -512,12 +521,13 @@ class Simulator:
         header = {"version": CHECKPOINT_VERSION, "params": self.params.to_dict(),
                   "fidelity": self.fidelity.to_dict(), "scene": self.scene.to_dict(),
                   "seed": self.seed, "ic": self.ic_name, "time": self._time,
-                  "steps": self._steps, "cursor": self._cursor, "moved": self._moved,
+                  "steps": self._steps, "cursor": self._cursor,
                   "rng": self.rng.bit_generator.state,
                   "bit_generator": type(self.rng.bit_generator).__name__}
         d = self.drive.state()
         np.savez(path, header=json.dumps(_plain(header)), x=self._x, v=self._v, a=self._a,
                  normals=self._normals, uniforms=self._uniforms, link_pairs=self._link_pairs,
+                 x_ref=self._x_ref,
                  vertex_pairs=self._vertex_pairs, **{f"drive_{k}": v for k, v in d.items()})
         return path
 
@@ -548,7 +558,8 @@ class Simulator:
                               noise=fidelity.noise, theta0=arrays["drive_theta"])
         sim.drive.load_state({k[6:]: v for k, v in arrays.items() if k.startswith("drive_")})
         sim._normals, sim._uniforms = arrays["normals"], arrays["uniforms"]
-        sim._cursor, sim._moved = int(header["cursor"]), float(header["moved"])
+        sim._cursor = int(header["cursor"])
+        sim._x_ref = np.ascontiguousarray(arrays["x_ref"])
         sim._link_pairs = np.ascontiguousarray(arrays["link_pairs"], dtype=np.int64)
         sim._vertex_pairs = np.ascontiguousarray(arrays["vertex_pairs"], dtype=np.int64)
         sim._update_friction(sim._x)
@@ -570,6 +581,17 @@ def _longest_edge(x):
             for c in range(3):
                 d = x[w, k + 1, c] - x[w, k, c]
                 d2 += d * d
+            worst = max(worst, d2)
+    return math.sqrt(worst)
+
+
+@njit(cache=True)
+def _max_distance(x, y):
+    worst = 0.0
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            d2 = ((x[w, k, 0] - y[w, k, 0]) ** 2 + (x[w, k, 1] - y[w, k, 1]) ** 2
+                  + (x[w, k, 2] - y[w, k, 2]) ** 2)
             worst = max(worst, d2)
     return math.sqrt(worst)
 
@@ -599,7 +621,7 @@ def _forces_at(x, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_verte
 def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                mass, c_prime, inv_denom, diag0, off, rhs, work, pdiag, scratch,
                dt, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
-               link_model, vertex_on, link_pairs, vertex_pairs, moved, skin, link_exclude,
+               link_model, vertex_on, link_pairs, vertex_pairs, x_ref, skin, link_exclude,
                wall_mode, floor_on, dish_radius, k_wall,
                noise_amp, normals, uniforms, cursor, n_force,
                theta, sign, Q, controlled, cmd_turn, cmd_force,
@@ -628,7 +650,9 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                 bd.project_floor(xb, h, 0.1)
             bd.project_wall(xb, dish_radius)
         new_link, new_vertex = link_pairs, vertex_pairs
-        rebuilt = moved + step_move > 0.5 * skin
+        # Verlet lists stay valid while no vertex is more than half the skin from where it was
+        # at the last rebuild (then no pair distance has shrunk by more than the skin)
+        rebuilt = _max_distance(xb, x_ref) > 0.5 * skin
         if rebuilt:
             if link_model != 0:
                 cutoff = 2.0 * h_link + skin
@@ -675,14 +699,15 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
         v, vb = vb, v
         a, ab = ab, a
         link_pairs, vertex_pairs = new_link, new_vertex
-        moved = 0.0 if rebuilt else moved + step_move
+        if rebuilt:
+            x_ref[:] = x
         base = n_force
         advance_head_drive(theta, sign, Q, controlled, cmd_turn, alpha, dt, rot_amp, flip_prob,
                            q, ou_decay, ou_amp, row[base:base + n_worms],
                            uniforms[cursor], row[base + 4 * n_worms:base + 5 * n_worms])
         cursor += 1
         done += 1
-    return (done, status, cursor, moved, x, v, a, xb, vb, ab, link_pairs, vertex_pairs, iters)
+    return (done, status, cursor, x, v, a, xb, vb, ab, link_pairs, vertex_pairs, iters)
 
 
 def _plain(value):
