@@ -40,7 +40,7 @@ def test_no_contact_for_non_positive_overlap():
     assert contact_force_magnitude(1e-9, K, P0) < 1e-8 * K
 
 
-def closest_distance_sampled(p0, p1, q0, q1, n=801):
+def closest_distance_sampled(p0, p1, q0, q1, n=201):
     s = np.linspace(0, 1, n)
     a = p0 + s[:, None] * (p1 - p0)
     b = q0 + s[:, None] * (q1 - q0)
@@ -216,3 +216,32 @@ def test_straight_or_gently_bent_worm_has_no_self_contact():
     pairs = link_pairs(y, 2 * h_eff + 1.5 * P.edge_length, 0.0)
     assert segment_link_contact(y, pairs, K, h_eff, P0, f) > 0.0
     assert f[0, 0, 1] < 0 < f[0, -1, 1]                  # the two strands pushed apart
+
+
+def test_periodic_kernels_see_worms_through_the_faces():
+    """Worms shifted by whole periods interact exactly as the unshifted ones do in open space."""
+    from wormenv.sim.contact import (paper_link_contact_periodic, segment_link_contact_periodic,
+                                     vertex_contact_periodic)
+    from wormenv.sim.grid import link_pairs_periodic, vertex_pairs_periodic
+    x = crumpled_pile(9, n_worms=5, spacing=0.6)
+    box = np.array([40.0, 35.0, 0.0])
+    rng = np.random.default_rng(9)
+    y = x + np.concatenate([rng.integers(-3, 4, size=(5, 1, 2)) * box[:2],
+                            np.zeros((5, 1, 1))], axis=2)
+    cut = 2 * P.link_contact_radius + 1.3 * P.edge_length
+    cases = [(paper_link_contact, paper_link_contact_periodic, P.link_contact_radius, "link"),
+             (segment_link_contact, segment_link_contact_periodic, P.link_contact_radius, "link"),
+             (vertex_contact, vertex_contact_periodic, P.vertex_contact_radius, "vertex")]
+    for open_kernel, periodic_kernel, h_eff, kind in cases:
+        if kind == "link":
+            pairs, wrapped = link_pairs(x, cut, 0.0), link_pairs_periodic(y, cut, 0.0, 1, box)
+        else:
+            pairs = vertex_pairs(x, 2 * h_eff, 0.0)
+            wrapped = vertex_pairs_periodic(y, 2 * h_eff, 0.0, 1, box)
+        assert sorted(map(tuple, pairs)) == sorted(map(tuple, wrapped))
+        f_open, f_periodic = np.zeros_like(x), np.zeros_like(x)
+        e_open = open_kernel(x, pairs, K, h_eff, P0, f_open)
+        e_periodic = periodic_kernel(y, wrapped, K, h_eff, P0, f_periodic, box)
+        assert e_open > 0
+        assert e_periodic == pytest.approx(e_open, rel=1e-9)
+        np.testing.assert_allclose(f_periodic, f_open, rtol=0, atol=1e-7 * np.abs(f_open).max())

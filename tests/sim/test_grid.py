@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from tests.sim.test_elastic import random_worms
-from wormenv.sim.grid import link_cutoff, link_pairs, vertex_pairs
+from wormenv.sim.grid import (link_cutoff, link_pairs, link_pairs_periodic, vertex_pairs,
+                              vertex_pairs_periodic)
 
 
 def brute_force(points, cutoff, exclude):
@@ -75,3 +76,51 @@ def test_link_cutoff_covers_segment_contact():
     assert link_cutoff(0.625, 1.0, "segment", skin=0.1) == pytest.approx(2.35)
     with pytest.raises(ValueError, match="model"):
         link_cutoff(0.625, 1.0, "bogus")
+
+
+def brute_force_periodic(points, cutoff, exclude, box):
+    n_worms, m = points.shape[:2]
+    flat = points.reshape(-1, 3)
+    periodic = box > 0
+    found = set()
+    for a in range(flat.shape[0]):
+        r = flat[a + 1:] - flat[a]
+        r[:, periodic] -= box[periodic] * np.round(r[:, periodic] / box[periodic])
+        for off in np.nonzero(np.linalg.norm(r, axis=1) < cutoff)[0]:
+            b = a + 1 + off
+            wa, ka, wb, kb = a // m, a % m, b // m, b % m
+            if wa == wb and kb - ka <= exclude:
+                continue
+            found.add((wa, ka, wb, kb))
+    return found
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_periodic_pairs_match_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    box = np.array([9.0, 7.5, 0.0])                 # periodic in x and y, open in z
+    # unwrapped worms that wander across the faces, several box lengths from the origin
+    x = random_worms(rng, n_worms=5, n_vertices=20, l0=1.0, bend=1.0, spacing=10.0)
+    mid = 0.5 * (x[:, 1:] + x[:, :-1])
+    for cutoff, cell in ((1.5, 0.0), (2.5, 2.6)):
+        got = link_pairs_periodic(x, cutoff, cell, 1, box)
+        want = brute_force_periodic(mid, cutoff, 1, box)
+        assert len(want) > 0
+        assert as_set(got) == want
+        assert as_set(vertex_pairs_periodic(x, cutoff, cell, 2, box)) == \
+            brute_force_periodic(x, cutoff, 2, box)
+    # shifting one worm by whole periods changes nothing
+    y = x.copy()
+    y[1] += [9.0 * 3, -7.5, 0.0]
+    assert as_set(link_pairs_periodic(y, 2.5, 0.0, 1, box)) == \
+        as_set(link_pairs_periodic(x, 2.5, 0.0, 1, box))
+    # an open box is the plain search
+    assert as_set(link_pairs_periodic(x, 2.5, 0.0, 1, np.zeros(3))) == \
+        as_set(link_pairs(x, 2.5, 0.0, 1))
+
+
+def test_periodic_box_must_hold_three_cells():
+    x = np.zeros((2, 3, 3))
+    x[1, :, 0] = 1.0
+    with pytest.raises(ValueError, match="box"):
+        link_pairs_periodic(x, 2.0, 0.0, 1, np.array([5.0, 10.0, 10.0]))

@@ -34,6 +34,8 @@ import math
 
 from numba import njit
 
+from wormenv.sim.grid import _open_box, _wrap
+
 # Pieces of worm closer than this (mm) have no defined direction between them.
 _TINY = 1e-300
 
@@ -105,19 +107,15 @@ def closest_parameters(r0, r1, r2, d10, d11, d12, d20, d21, d22):
 
 
 @njit(cache=True)
-def paper_link_contact(x, pairs, K, h_eff, p0, forces):
-    """Link-link contact as the authors coded it (sec. 2.2.1; the reference README).
-
-    Energy 2 h_eff |e_i . e_j| V(p) per pair with p from the midpoint distance; force
-    |e_i . e_j| dV/dp along the midpoint line, half on each end vertex of either link.
-    """
+def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box):
+    """The body of :func:`paper_link_contact`; ``box`` as in ``grid.link_pairs_periodic``."""
     two_h = 2.0 * h_eff
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        r0 = 0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0])
-        r1 = 0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1])
-        r2 = 0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2])
+        r0 = _wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
+        r1 = _wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
+        r2 = _wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
         d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         p = 1.0 - d / two_h
         if p <= 0.0:
@@ -148,6 +146,23 @@ def paper_link_contact(x, pairs, K, h_eff, p0, forces):
 
 
 @njit(cache=True)
+def paper_link_contact(x, pairs, K, h_eff, p0, forces):
+    """Link-link contact as the authors coded it (sec. 2.2.1; the reference README).
+
+    Energy 2 h_eff |e_i . e_j| V(p) per pair with p from the midpoint distance; force
+    |e_i . e_j| dV/dp along the midpoint line, half on each end vertex of either link.
+    """
+    return _paper_link_contact(x, pairs, K, h_eff, p0, forces, _open_box())
+
+
+@njit(cache=True)
+def paper_link_contact_periodic(x, pairs, K, h_eff, p0, forces, box):
+    """:func:`paper_link_contact` with minimum-image distances in the periodic ``box`` (mm; a side
+    <= 0 leaves that axis open), for pairs from ``grid.*_pairs_periodic``."""
+    return _paper_link_contact(x, pairs, K, h_eff, p0, forces, box)
+
+
+@njit(cache=True)
 def _add_length_gradient(forces, w, lo, hi, scale, c0, c1, c2, length):
     """forces -= scale * grad |c| for the vector c = x[w, hi] - x[w, lo] (times any factor)."""
     g = scale / length
@@ -174,18 +189,8 @@ def _arc_gap(x, w, i, j):
 
 
 @njit(cache=True)
-def segment_link_contact(x, pairs, K, h_eff, p0, forces):
-    """Link-link contact between the closest points of the two segments (sec. 2.2.1).
-
-    Energy E = 2 h_eff |e_i| |e_j| V(p) per pair with p = 1 - d / (2 h_eff), d the segment
-    distance. Forces are exactly -grad E: the normal part |e_i| |e_j| dV/dp, shared by the end
-    vertices as (1 - s, s) and (1 - t, t), plus the gradient of the weight along the two edges.
-
-    Two links of one worm whose near ends are at most 2 h_eff apart along the worm (the summed
-    length of the edges between them) are skipped, the supplement's |sigma - s| > 2 h_eff: with
-    edges of 2h, links i and i + 2 of a straight worm are only |e_{i+1}| < 2 h_eff apart at their
-    near ends and would otherwise push each other along the worm.
-    """
+def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box):
+    """The body of :func:`segment_link_contact`; ``box`` as in ``grid.link_pairs_periodic``."""
     two_h = 2.0 * h_eff
     energy = 0.0
     for q in range(pairs.shape[0]):
@@ -206,6 +211,14 @@ def segment_link_contact(x, pairs, K, h_eff, p0, forces):
         m0 = q0 + 0.5 * (d10 - d20)
         m1 = q1 + 0.5 * (d11 - d21)
         m2 = q2 + 0.5 * (d12 - d22)
+        # the image of link j nearest link i (by midpoints) is the one that can touch it
+        w0 = _wrap(m0, box[0])
+        w1 = _wrap(m1, box[1])
+        w2 = _wrap(m2, box[2])
+        q0 += w0 - m0
+        q1 += w1 - m1
+        q2 += w2 - m2
+        m0, m1, m2 = w0, w1, w2
         if m0 * m0 + m1 * m1 + m2 * m2 >= 2.0 * two_h * two_h + li2 + lj2:
             continue
         li = math.sqrt(li2)
@@ -262,6 +275,29 @@ def segment_link_contact(x, pairs, K, h_eff, p0, forces):
 
 
 @njit(cache=True)
+def segment_link_contact(x, pairs, K, h_eff, p0, forces):
+    """Link-link contact between the closest points of the two segments (sec. 2.2.1).
+
+    Energy E = 2 h_eff |e_i| |e_j| V(p) per pair with p = 1 - d / (2 h_eff), d the segment
+    distance. Forces are exactly -grad E: the normal part |e_i| |e_j| dV/dp, shared by the end
+    vertices as (1 - s, s) and (1 - t, t), plus the gradient of the weight along the two edges.
+
+    Two links of one worm whose near ends are at most 2 h_eff apart along the worm (the summed
+    length of the edges between them) are skipped, the supplement's |sigma - s| > 2 h_eff: with
+    edges of 2h, links i and i + 2 of a straight worm are only |e_{i+1}| < 2 h_eff apart at their
+    near ends and would otherwise push each other along the worm.
+    """
+    return _segment_link_contact(x, pairs, K, h_eff, p0, forces, _open_box())
+
+
+@njit(cache=True)
+def segment_link_contact_periodic(x, pairs, K, h_eff, p0, forces, box):
+    """:func:`segment_link_contact` with minimum-image distances in the periodic ``box`` (mm; a side
+    <= 0 leaves that axis open), for pairs from ``grid.*_pairs_periodic``."""
+    return _segment_link_contact(x, pairs, K, h_eff, p0, forces, box)
+
+
+@njit(cache=True)
 def _chord_ends(k, n_vertices):
     """Vertices (lo, hi) and factor of vertex k's chord c_k = factor (x_hi - x_lo)."""
     if k == 0:
@@ -272,20 +308,16 @@ def _chord_ends(k, n_vertices):
 
 
 @njit(cache=True)
-def vertex_contact(x, pairs, K, h_eff, p0, forces):
-    """Vertex-vertex contact (sec. 2.2.1; h_eff = 0.75 h in the fast runs).
-
-    Energy E = 2 h_eff |c_a| |c_b| V(p) per pair, p = 1 - |x_a - x_b| / (2 h_eff), with c the
-    chord of each vertex (mean of its edges; the end edge at a worm end); forces are -grad E.
-    """
+def _vertex_contact(x, pairs, K, h_eff, p0, forces, box):
+    """The body of :func:`vertex_contact`; ``box`` as in ``grid.link_pairs_periodic``."""
     n_vertices = x.shape[1]
     two_h = 2.0 * h_eff
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, a, wb, b = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        r0 = x[wa, a, 0] - x[wb, b, 0]
-        r1 = x[wa, a, 1] - x[wb, b, 1]
-        r2 = x[wa, a, 2] - x[wb, b, 2]
+        r0 = _wrap(x[wa, a, 0] - x[wb, b, 0], box[0])
+        r1 = _wrap(x[wa, a, 1] - x[wb, b, 1], box[1])
+        r2 = _wrap(x[wa, a, 2] - x[wb, b, 2], box[2])
         d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         p = 1.0 - d / two_h
         if p <= 0.0:
@@ -319,3 +351,20 @@ def vertex_contact(x, pairs, K, h_eff, p0, forces):
             _add_length_gradient(forces, wb, lo_b, hi_b, two_h * v * la,
                                  cb0, cb1, cb2, lb / (fac_b * fac_b))
     return energy
+
+
+@njit(cache=True)
+def vertex_contact(x, pairs, K, h_eff, p0, forces):
+    """Vertex-vertex contact (sec. 2.2.1; h_eff = 0.75 h in the fast runs).
+
+    Energy E = 2 h_eff |c_a| |c_b| V(p) per pair, p = 1 - |x_a - x_b| / (2 h_eff), with c the
+    chord of each vertex (mean of its edges; the end edge at a worm end); forces are -grad E.
+    """
+    return _vertex_contact(x, pairs, K, h_eff, p0, forces, _open_box())
+
+
+@njit(cache=True)
+def vertex_contact_periodic(x, pairs, K, h_eff, p0, forces, box):
+    """:func:`vertex_contact` with minimum-image distances in the periodic ``box`` (mm; a side
+    <= 0 leaves that axis open), for pairs from ``grid.*_pairs_periodic``."""
+    return _vertex_contact(x, pairs, K, h_eff, p0, forces, box)

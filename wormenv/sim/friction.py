@@ -27,27 +27,24 @@ import numpy as np
 from numba import njit
 from scipy import sparse
 
+from wormenv.sim.grid import _open_box, _wrap
+
 # |x_a - x_b| is floored at this fraction of 2h so that c_ab stays bounded for vertices that
 # (unphysically) coincide; in contact they are ~2h apart.
 _MIN_DISTANCE_FRACTION = 0.05
 
 
 @njit(cache=True)
-def _midpoint_gap2(x, wa, i, wb, j):
-    r0 = 0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0])
-    r1 = 0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1])
-    r2 = 0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2])
+def _midpoint_gap2(x, wa, i, wb, j, box):
+    r0 = _wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
+    r1 = _wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
+    r2 = _wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
     return r0 * r0 + r1 * r1 + r2 * r2
 
 
 @njit(cache=True)
-def friction_pairs(x, pairs, h, l0):
-    """Coupled vertex pairs of eq. 7a (c = 2) from the link pair list ``pairs``.
-
-    Returns ``(flat_a, flat_b, coefficient)``: int64 flat vertex indices (w * n + k) with
-    flat_a < flat_b, each pair once, and c_ab = l0^2 / |x_a - x_b|^2 (dimensionless). The caller
-    applies -zeta A c_ab (v_a - v_b) on vertex a and the opposite on b.
-    """
+def _friction_pairs(x, pairs, h, l0, box):
+    """The body of :func:`friction_pairs`; ``box`` as in ``grid.link_pairs_periodic``."""
     n_vertices = x.shape[1]
     n_edges = n_vertices - 1
     contact2 = 4.0 * h * h
@@ -59,7 +56,7 @@ def friction_pairs(x, pairs, h, l0):
     count = 0
     for q in range(m):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        if _midpoint_gap2(x, wa, i, wb, j) >= contact2:
+        if _midpoint_gap2(x, wa, i, wb, j, box) >= contact2:
             continue
         for shift in range(2):
             ka = i + shift
@@ -67,17 +64,34 @@ def friction_pairs(x, pairs, h, l0):
             # (i + 1, j + 1) is also the first pair of link pair (i + 1, j + 1): emit it here
             # only if that link pair is not in contact itself (or does not exist).
             if shift == 1 and ka < n_edges and kb < n_edges \
-                    and _midpoint_gap2(x, wa, ka, wb, kb) < contact2:
+                    and _midpoint_gap2(x, wa, ka, wb, kb, box) < contact2:
                 continue
-            r0 = x[wa, ka, 0] - x[wb, kb, 0]
-            r1 = x[wa, ka, 1] - x[wb, kb, 1]
-            r2 = x[wa, ka, 2] - x[wb, kb, 2]
+            r0 = _wrap(x[wa, ka, 0] - x[wb, kb, 0], box[0])
+            r1 = _wrap(x[wa, ka, 1] - x[wb, kb, 1], box[1])
+            r2 = _wrap(x[wa, ka, 2] - x[wb, kb, 2], box[2])
             r2sum = max(r0 * r0 + r1 * r1 + r2 * r2, floor2)
             flat_a[count] = wa * n_vertices + ka
             flat_b[count] = wb * n_vertices + kb
             coefficient[count] = l0 * l0 / r2sum
             count += 1
     return flat_a[:count], flat_b[:count], coefficient[:count]
+
+
+@njit(cache=True)
+def friction_pairs(x, pairs, h, l0):
+    """Coupled vertex pairs of eq. 7a (c = 2) from the link pair list ``pairs``.
+
+    Returns ``(flat_a, flat_b, coefficient)``: int64 flat vertex indices (w * n + k) with
+    flat_a < flat_b, each pair once, and c_ab = l0^2 / |x_a - x_b|^2 (dimensionless). The caller
+    applies -zeta A c_ab (v_a - v_b) on vertex a and the opposite on b.
+    """
+    return _friction_pairs(x, pairs, h, l0, _open_box())
+
+
+@njit(cache=True)
+def friction_pairs_periodic(x, pairs, h, l0, box):
+    """:func:`friction_pairs` with minimum-image distances in the periodic ``box``."""
+    return _friction_pairs(x, pairs, h, l0, box)
 
 
 @njit(cache=True)
@@ -116,25 +130,18 @@ def friction_laplacian(flat_a, flat_b, coefficient, n_total):
 
 
 @njit(cache=True)
-def twist_friction_torques(x, v, pairs, h, zeta_tw_j, torques):
-    """Friction torque about each link's axis, eq. 7b with c_tw = 4, as the authors coded it.
-
-    For every link pair (i, j) in contact (midpoint distance < 2h): with r = m_i - m_j and
-    u = vm_i - vm_j the differences of link midpoints and midpoint velocities,
-    tau_i += zeta_tw J |e_i| |e_j| (r x u) . t_i / |r|^4 and likewise for j with t_j (the
-    authors project on each link's own tangent; the supplement prints d3(sigma)). Adds into
-    ``torques`` (N, n_edges) in uN mm; ``zeta_tw_j`` is zeta_tw J.
-    """
+def _twist_friction_torques(x, v, pairs, h, zeta_tw_j, torques, box):
+    """The body of :func:`twist_friction_torques`; ``box`` as in ``grid.link_pairs_periodic``."""
     contact2 = 4.0 * h * h
     floor4 = ((_MIN_DISTANCE_FRACTION * 2.0 * h) ** 2) ** 2
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        gap2 = _midpoint_gap2(x, wa, i, wb, j)
+        gap2 = _midpoint_gap2(x, wa, i, wb, j, box)
         if gap2 >= contact2:
             continue
-        r0 = 0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0])
-        r1 = 0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1])
-        r2 = 0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2])
+        r0 = _wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
+        r1 = _wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
+        r2 = _wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
         u0 = 0.5 * (v[wa, i, 0] + v[wa, i + 1, 0] - v[wb, j, 0] - v[wb, j + 1, 0])
         u1 = 0.5 * (v[wa, i, 1] + v[wa, i + 1, 1] - v[wb, j, 1] - v[wb, j + 1, 1])
         u2 = 0.5 * (v[wa, i, 2] + v[wa, i + 1, 2] - v[wb, j, 2] - v[wb, j + 1, 2])
@@ -155,3 +162,22 @@ def twist_friction_torques(x, v, pairs, h, zeta_tw_j, torques):
         g = zeta_tw_j / max(gap2 * gap2, floor4)
         torques[wa, i] += g * lj * (rxu0 * ti0 + rxu1 * ti1 + rxu2 * ti2)
         torques[wb, j] += g * li * (rxu0 * tj0 + rxu1 * tj1 + rxu2 * tj2)
+
+
+@njit(cache=True)
+def twist_friction_torques(x, v, pairs, h, zeta_tw_j, torques):
+    """Friction torque about each link's axis, eq. 7b with c_tw = 4, as the authors coded it.
+
+    For every link pair (i, j) in contact (midpoint distance < 2h): with r = m_i - m_j and
+    u = vm_i - vm_j the differences of link midpoints and midpoint velocities,
+    tau_i += zeta_tw J |e_i| |e_j| (r x u) . t_i / |r|^4 and likewise for j with t_j (the
+    authors project on each link's own tangent; the supplement prints d3(sigma)). Adds into
+    ``torques`` (N, n_edges) in uN mm; ``zeta_tw_j`` is zeta_tw J.
+    """
+    return _twist_friction_torques(x, v, pairs, h, zeta_tw_j, torques, _open_box())
+
+
+@njit(cache=True)
+def twist_friction_torques_periodic(x, v, pairs, h, zeta_tw_j, torques, box):
+    """:func:`twist_friction_torques` with minimum-image distances in the periodic ``box``."""
+    return _twist_friction_torques(x, v, pairs, h, zeta_tw_j, torques, box)

@@ -18,6 +18,8 @@ the skin (:func:`link_cutoff` does this sum).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -43,6 +45,7 @@ def link_cutoff(h_eff: float, edge_length: float, model: str = "paper", skin: fl
 # A cell is packed into one int64 key of three 21-bit coordinates; coordinates are clipped so
 # that a runaway point cannot overflow it (it only lands in a far, shared cell).
 _BITS = 21
+_LOW = (1 << _BITS) - 1
 _CLIP = (1 << _BITS) - 3
 
 
@@ -53,31 +56,57 @@ def _key(ix, iy, iz):
 
 @njit(cache=True)
 def _hash(key, mask):
-    ix = key & ((1 << _BITS) - 1)
-    iy = (key >> _BITS) & ((1 << _BITS) - 1)
+    ix = key & _LOW
+    iy = (key >> _BITS) & _LOW
     iz = key >> (2 * _BITS)
     return ((ix * _P1) ^ (iy * _P2) ^ (iz * _P3)) & mask
 
 
 @njit(cache=True)
-def _close_pairs(points, per_worm, cutoff, cell_size, exclude):
-    """Pairs of rows of ``points`` (flat index w * per_worm + k) closer than ``cutoff``."""
+def _open_box():
+    """The box of a scene without periodic axes (a fresh array: one compiled type for all)."""
+    return np.zeros(3)
+
+
+@njit(cache=True)
+def _wrap(r, length):
+    """Minimum image of a coordinate difference along an axis of period ``length`` (0: none)."""
+    if length > 0.0:
+        return r - length * math.floor(r / length + 0.5)
+    return r
+
+
+@njit(cache=True)
+def _close_pairs(points, per_worm, cutoff, cell_size, exclude, box):
+    """Pairs of rows of ``points`` (flat index w * per_worm + k) closer than ``cutoff``.
+
+    ``box[c] > 0`` makes axis c periodic with that period (minimum-image distances).
+    """
     m = points.shape[0]
     if m < 2 or not cutoff > 0.0:
         return np.empty((0, 4), dtype=np.int64)
     cs = max(cell_size, cutoff)
-    inv_cs = 1.0 / cs
-    lo0 = points[0, 0]
-    lo1 = points[0, 1]
-    lo2 = points[0, 2]
-    for a in range(1, m):
-        lo0 = min(lo0, points[a, 0])
-        lo1 = min(lo1, points[a, 1])
-        lo2 = min(lo2, points[a, 2])
-    # Offsetting by one cell keeps every neighbour coordinate >= 0.
-    lo0 -= cs
-    lo1 -= cs
-    lo2 -= cs
+    # per axis: cell size, origin and (periodic axes) number of cells
+    size = np.empty(3)
+    origin = np.empty(3)
+    n_cells = np.zeros(3, dtype=np.int64)
+    for c in range(3):
+        if box[c] > 0.0:
+            n_cells[c] = np.int64(box[c] / cs)
+            if n_cells[c] < 3:
+                # a large cell_size request yields to the side; the cutoff cannot
+                n_cells[c] = np.int64(box[c] / cutoff)
+            if n_cells[c] < 3:
+                raise ValueError("box: a periodic side must be at least 3 times the cutoff")
+            size[c] = box[c] / n_cells[c]
+            origin[c] = 0.0
+        else:
+            size[c] = cs
+            lo = points[0, c]
+            for a in range(1, m):
+                lo = min(lo, points[a, c])
+            # one cell of margin keeps every neighbour coordinate >= 0
+            origin[c] = lo - cs
     table = 1
     while table < 4 * m:
         table *= 2
@@ -85,11 +114,17 @@ def _close_pairs(points, per_worm, cutoff, cell_size, exclude):
     keys = np.empty(m, dtype=np.int64)
     bucket = np.empty(m, dtype=np.int64)
     start = np.zeros(table + 1, dtype=np.int64)
+    cell = np.empty(3, dtype=np.int64)
     for a in range(m):
-        ix = np.int64(min((points[a, 0] - lo0) * inv_cs, _CLIP))
-        iy = np.int64(min((points[a, 1] - lo1) * inv_cs, _CLIP))
-        iz = np.int64(min((points[a, 2] - lo2) * inv_cs, _CLIP))
-        keys[a] = _key(ix, iy, iz)
+        for c in range(3):
+            u = points[a, c] - origin[c]
+            if n_cells[c] > 0:
+                u -= box[c] * math.floor(u / box[c])
+                cell[c] = min(np.int64(u / size[c]), n_cells[c] - 1)
+            else:
+                # min(): a runaway point must not overflow the integer cell index
+                cell[c] = np.int64(min(u / size[c], _CLIP))
+        keys[a] = _key(cell[0], cell[1], cell[2])
         bucket[a] = _hash(keys[a], mask)
         start[bucket[a] + 1] += 1
     for b in range(table):
@@ -134,10 +169,16 @@ def _close_pairs(points, per_worm, cutoff, cell_size, exclude):
                 b0 = c0
                 b1 = c1
             else:
-                dz = nb // 9 - 1
-                dy = (nb // 3) % 3 - 1
-                dx = nb % 3 - 1
-                key_b = key_a + dx + (dy << _BITS) + (dz << (2 * _BITS))
+                nbx = (key_a & _LOW) + nb % 3 - 1
+                nby = ((key_a >> _BITS) & _LOW) + (nb // 3) % 3 - 1
+                nbz = (key_a >> (2 * _BITS)) + nb // 9 - 1
+                if n_cells[0] > 0:
+                    nbx = (nbx + n_cells[0]) % n_cells[0]
+                if n_cells[1] > 0:
+                    nby = (nby + n_cells[1]) % n_cells[1]
+                if n_cells[2] > 0:
+                    nbz = (nbz + n_cells[2]) % n_cells[2]
+                key_b = _key(nbx, nby, nbz)
                 hsh = _hash(key_b, mask)
                 b0 = start[hsh]
                 end = start[hsh + 1]
@@ -155,9 +196,9 @@ def _close_pairs(points, per_worm, cutoff, cell_size, exclude):
                 a = s_id[sa]
                 first = sa + 1 if nb == 13 else b0
                 for sb in range(first, b1):
-                    r0 = p0 - s_pt[sb, 0]
-                    r1 = p1 - s_pt[sb, 1]
-                    r2 = p2 - s_pt[sb, 2]
+                    r0 = _wrap(p0 - s_pt[sb, 0], box[0])
+                    r1 = _wrap(p1 - s_pt[sb, 1], box[1])
+                    r2 = _wrap(p2 - s_pt[sb, 2], box[2])
                     if r0 * r0 + r1 * r1 + r2 * r2 >= cut2:
                         continue
                     b = s_id[sb]
@@ -192,20 +233,25 @@ def _swap(s_id, s_key, s_pt, i, j):
 
 
 @njit(cache=True)
+def _midpoints(x):
+    n_worms, n_edges = x.shape[0], x.shape[1] - 1
+    mid = np.empty((n_worms * n_edges, 3))
+    for w in range(n_worms):
+        for k in range(n_edges):
+            for c in range(3):
+                mid[w * n_edges + k, c] = 0.5 * (x[w, k, c] + x[w, k + 1, c])
+    return mid
+
+
+@njit(cache=True)
 def link_pairs(x, cutoff, cell_size, exclude=1):
     """Link pairs whose midpoints are closer than ``cutoff`` (mm); see the module docstring.
 
     ``cell_size`` <= ``cutoff`` (0 for instance) means cells of side ``cutoff``. Links ``i``, ``j``
     of one worm with ``|i - j| <= exclude`` are skipped.
     """
-    n_worms, n_vertices = x.shape[0], x.shape[1]
-    n_edges = n_vertices - 1
-    mid = np.empty((n_worms * n_edges, 3))
-    for w in range(n_worms):
-        for k in range(n_edges):
-            for c in range(3):
-                mid[w * n_edges + k, c] = 0.5 * (x[w, k, c] + x[w, k + 1, c])
-    return _close_pairs(mid, n_edges, cutoff, cell_size, exclude)
+    return _close_pairs(_midpoints(x), x.shape[1] - 1, np.float64(cutoff),
+                        np.float64(cell_size), np.int64(exclude), _open_box())
 
 
 @njit(cache=True)
@@ -213,4 +259,28 @@ def vertex_pairs(x, cutoff, cell_size, exclude=1):
     """Vertex pairs closer than ``cutoff`` (mm), vertices of one worm within ``exclude`` skipped."""
     n_worms, n_vertices = x.shape[0], x.shape[1]
     pts = np.ascontiguousarray(x).reshape(n_worms * n_vertices, 3)
-    return _close_pairs(pts, n_vertices, cutoff, cell_size, exclude)
+    return _close_pairs(pts, n_vertices, np.float64(cutoff), np.float64(cell_size),
+                        np.int64(exclude), _open_box())
+
+
+@njit(cache=True)
+def link_pairs_periodic(x, cutoff, cell_size, exclude, box):
+    """:func:`link_pairs` with minimum-image distances in a periodic box.
+
+    ``box`` is a float64 array (Lx, Ly, Lz) in mm; a side <= 0 leaves that axis open (a slab
+    periodic in x and y only, for instance). Worms stay unwrapped (each a continuous curve);
+    only differences between points are wrapped, so every periodic side must be at least
+    3 ``cutoff`` (raises ValueError otherwise). The contact and friction kernels' ``_periodic``
+    variants take the same ``box``.
+    """
+    return _close_pairs(_midpoints(x), x.shape[1] - 1, np.float64(cutoff),
+                        np.float64(cell_size), np.int64(exclude), box)
+
+
+@njit(cache=True)
+def vertex_pairs_periodic(x, cutoff, cell_size, exclude, box):
+    """:func:`vertex_pairs` with minimum-image distances in the periodic ``box`` (see above)."""
+    n_worms, n_vertices = x.shape[0], x.shape[1]
+    pts = np.ascontiguousarray(x).reshape(n_worms * n_vertices, 3)
+    return _close_pairs(pts, n_vertices, np.float64(cutoff), np.float64(cell_size),
+                        np.int64(exclude), box)
