@@ -7,8 +7,9 @@ Two layouts per worm count, both with the paper-slow worm (42 vertices, h = 0.5 
 ``straight`` is the reference layout (parallel worms 4.17 mm apart, no contact) and ``pile`` a
 crowded, tangle-like state (smooth random-walk worms packed at constant areal density, so that a
 link touches about two others) where the contact and friction kernels have work to do. Pair lists
-are built as the simulator builds its Verlet lists: cutoff 2 h_eff + skin with the skin 4 h
-(2 h_eff + max |e| + skin for ``segment``). Each timing is the best of several repeats of a batch
+are built as the simulator builds its Verlet lists: cutoff 2 h_eff + skin with the simulator's
+skin (``SKIN_FRACTION`` h; 2 h_eff + max |e| + skin for ``segment``). ``--positions file.npy``
+adds a layout read from an (N, n, 3) array in mm, a simulated tangle for instance. Each timing is the best of several repeats of a batch
 of calls from Python (dispatch overhead, about 0.2 us per call, included), after compilation, in
 CPU time of the process (``--wall`` for wall-clock time); the process is pinned to one core. The whole simulator's target is 0.2 us per vertex per step.
 """
@@ -27,7 +28,10 @@ import numpy as np
 from wormenv.params import WormParams
 from wormenv.sim import contact, elastic, friction, grid, twist
 
-SKIN_RADII = 4.0          # Verlet skin in worm radii, as wormenv.sim.simulator uses it
+try:                      # the Verlet skin in worm radii, as the simulator builds its lists
+    from wormenv.sim.simulator import SKIN_FRACTION as SKIN_RADII
+except ImportError:       # pragma: no cover - the simulator is another engineer's module
+    SKIN_RADII = 1.0
 AREA_PER_WORM = 60.0      # mm^2 of slab per worm in the ``pile`` layout
 
 
@@ -154,6 +158,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=str, default=None)
     ap.add_argument("--wall", action="store_true", help="time with the wall clock")
+    ap.add_argument("--positions", type=str, default=None,
+                    help="an .npy file of (N, n, 3) positions in mm to measure as well")
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -171,10 +177,21 @@ def main(argv=None) -> dict:
                           time.perf_counter if args.wall else time.process_time)
             run["layout"] = layout
             results["runs"].append(run)
+    if args.positions:
+        x = np.ascontiguousarray(np.load(args.positions), dtype=np.float64)
+        if x.ndim != 3 or x.shape[2] != 3 or x.shape[1] != worm.n_vertices:
+            raise ValueError(f"positions must have shape (N, {worm.n_vertices}, 3), "
+                             f"got {x.shape}")
+        run = measure(x, worm, args.repeats,
+                      time.perf_counter if args.wall else time.process_time)
+        run["layout"] = "file"
+        results["runs"].append(run)
+    results["skin_radii"] = SKIN_RADII
     names = list(results["runs"][0]["us_per_vertex"])
     header = "kernel (us per vertex per call)".ljust(32) + "".join(
         f"{r['layout'][:8]:>9}{r['n_worms']:>4}" for r in results["runs"])
-    print(results["machine"], results["date"], f"seed {args.seed}", f"clock: {results['clock']}")
+    print(results["machine"], results["date"], f"seed {args.seed}", f"clock: {results['clock']}",
+          f"skin {SKIN_RADII:g} h")
     print(header)
     for name in names:
         print(name.ljust(32) + "".join(f"{r['us_per_vertex'][name]:13.4f}"
