@@ -4,10 +4,11 @@ cLk(g_i, g_j; r) = |Lk(g_i, g_j)| if min_{s,t} |g_i(s) - g_j(t)| < 2r, else 0 (s
 eq. 2). The minimum is over the continuous polylines, so it is the smallest distance between
 two straight segments, one from each curve (not the vertex-vertex distance).
 
-The broadphase avoids all-pairs work in two levels: a sort-and-sweep over per-curve bounding
-boxes proposes curve pairs; within a pair, boxes over chunks of ``_CHUNK`` consecutive segments
-prune whole stretches of both curves before any segment pair is tested. A curve pair is done as
-soon as one segment pair is closer than the cutoff, so the cost of a pair that touches is small.
+The broadphase avoids all-pairs work: a sort-and-sweep over per-curve bounding boxes proposes
+curve pairs, then a hashed cell grid over the segments of the proposed curves tests only
+segment pairs in neighbouring cells; a curve pair is done as soon as one segment pair is closer
+than the cutoff. (Boxes over chunks of ``_CHUNK`` consecutive segments serve the unbounded
+nearest-point searches: ``minimum_distance`` and the tangle spacing.)
 """
 from __future__ import annotations
 
@@ -22,22 +23,23 @@ _CHUNK = 8          # segments per chunk box: about sqrt(41), so both levels cos
 
 
 @njit(cache=True)
-def segment_distance_sq(p0, p1, q0, q1):
-    """Squared minimum distance between the segments p0-p1 and q0-q1 (each a length-3 array).
+def _segment_distance_sq(ax, ay, az, bx, by, bz, cx, cy, cz, ex, ey, ez):
+    """Squared minimum distance between the segments a-b and c-e, from 12 coordinates.
 
-    Minimises |p0 + s d1 - q0 - t d2|^2 over the unit square: the unconstrained optimum in s
-    clamped to [0, 1], t from it, then s again if t had to be clamped. Parallel and zero-length
-    segments take the branches where a denominator vanishes.
+    Minimises |a + s (b - a) - c - t (e - c)|^2 over the unit square: the unconstrained
+    optimum in s clamped to [0, 1], t from it, then s again if t had to be clamped. Parallel
+    and zero-length segments take the branches where a denominator vanishes. (Scalars, not
+    array rows, so that the broadphase's inner loop makes no array views.)
     """
-    d1x = p1[0] - p0[0]
-    d1y = p1[1] - p0[1]
-    d1z = p1[2] - p0[2]
-    d2x = q1[0] - q0[0]
-    d2y = q1[1] - q0[1]
-    d2z = q1[2] - q0[2]
-    rx = p0[0] - q0[0]
-    ry = p0[1] - q0[1]
-    rz = p0[2] - q0[2]
+    d1x = bx - ax
+    d1y = by - ay
+    d1z = bz - az
+    d2x = ex - cx
+    d2y = ey - cy
+    d2z = ez - cz
+    rx = ax - cx
+    ry = ay - cy
+    rz = az - cz
     a = d1x * d1x + d1y * d1y + d1z * d1z
     e = d2x * d2x + d2y * d2y + d2z * d2z
     f = d2x * rx + d2y * ry + d2z * rz
@@ -68,6 +70,22 @@ def segment_distance_sq(p0, p1, q0, q1):
     dy = ry + s * d1y - t * d2y
     dz = rz + s * d1z - t * d2z
     return dx * dx + dy * dy + dz * dz
+
+
+@njit(cache=True)
+def _segment_distance_sq_at(flat, s, t):
+    """Squared distance between segments flat[s]-flat[s+1] and flat[t]-flat[t+1]."""
+    return _segment_distance_sq(flat[s, 0], flat[s, 1], flat[s, 2],
+                                flat[s + 1, 0], flat[s + 1, 1], flat[s + 1, 2],
+                                flat[t, 0], flat[t, 1], flat[t, 2],
+                                flat[t + 1, 0], flat[t + 1, 1], flat[t + 1, 2])
+
+
+@njit(cache=True)
+def segment_distance_sq(p0, p1, q0, q1):
+    """Squared minimum distance between the segments p0-p1 and q0-q1 (length-3 arrays)."""
+    return _segment_distance_sq(p0[0], p0[1], p0[2], p1[0], p1[1], p1[2],
+                                q0[0], q0[1], q0[2], q1[0], q1[1], q1[2])
 
 
 @njit(cache=True)
@@ -106,11 +124,11 @@ def _boxes(flat, offsets):
 
 
 @njit(cache=True)
-def _box_gap_sq(p, q):
-    """Squared distance between two axis-aligned boxes (lo xyz, hi xyz); 0 when they overlap."""
+def _box_gap_sq(p, i, q, j):
+    """Squared distance between the boxes p[i] and q[j] (rows lo xyz, hi xyz); 0 if they overlap."""
     g = 0.0
     for d in range(3):
-        gap = max(p[d] - q[d + 3], q[d] - p[d + 3], 0.0)
+        gap = max(p[i, d] - q[j, d + 3], q[j, d] - p[i, d + 3], 0.0)
         g += gap * gap
     return g
 
@@ -126,7 +144,7 @@ def _pair_distance_sq(flat, offsets, chunk_box, chunk_start, i, j, cutoff_sq, fi
     best = cutoff_sq
     for ci in range(chunk_start[i], chunk_start[i + 1]):
         for cj in range(chunk_start[j], chunk_start[j + 1]):
-            if _box_gap_sq(chunk_box[ci], chunk_box[cj]) >= best:
+            if _box_gap_sq(chunk_box, ci, chunk_box, cj) >= best:
                 continue
             si0 = offsets[i] + (ci - chunk_start[i]) * _CHUNK
             si1 = min(si0 + _CHUNK, offsets[i + 1] - 1)
@@ -134,7 +152,7 @@ def _pair_distance_sq(flat, offsets, chunk_box, chunk_start, i, j, cutoff_sq, fi
             sj1 = min(sj0 + _CHUNK, offsets[j + 1] - 1)
             for s in range(si0, si1):
                 for t in range(sj0, sj1):
-                    d2 = segment_distance_sq(flat[s], flat[s + 1], flat[t], flat[t + 1])
+                    d2 = _segment_distance_sq_at(flat, s, t)
                     if d2 < best:
                         best = d2
                         if first_hit:
@@ -143,15 +161,12 @@ def _pair_distance_sq(flat, offsets, chunk_box, chunk_start, i, j, cutoff_sq, fi
 
 
 @njit(cache=True)
-def _close_pairs(flat, offsets, cutoff, first_hit):
-    """Curve pairs (i < j) closer than ``cutoff``, with their distance (or a distance below
-    the cutoff when ``first_hit``): sort-and-sweep along x over the inflated curve boxes."""
-    curve_box, chunk_box, chunk_start = _boxes(flat, offsets)
-    n = offsets.shape[0] - 1
+def _candidate_curves(curve_box, cutoff):
+    """N x N flags of curve pairs whose boxes come within ``cutoff``: sort-and-sweep along x."""
+    n = curve_box.shape[0]
+    candidate = np.zeros((n, n), dtype=np.bool_)
     order = np.argsort(curve_box[:, 0])
     cutoff_sq = cutoff * cutoff
-    pairs = np.empty((16, 2), dtype=np.int64)
-    dist = np.empty(16)
     count = 0
     for oi in range(n):
         i = order[oi]
@@ -159,19 +174,128 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
             j = order[oj]
             if curve_box[j, 0] - curve_box[i, 3] >= cutoff:
                 break                               # every later box starts further along x
-            if _box_gap_sq(curve_box[i], curve_box[j]) >= cutoff_sq:
-                continue
-            d2 = _pair_distance_sq(flat, offsets, chunk_box, chunk_start, i, j, cutoff_sq,
-                                   first_hit)
-            if d2 < cutoff_sq:
-                if count == pairs.shape[0]:
-                    pairs = np.concatenate((pairs, np.empty_like(pairs)))
-                    dist = np.concatenate((dist, np.empty_like(dist)))
-                pairs[count, 0] = min(i, j)
-                pairs[count, 1] = max(i, j)
-                dist[count] = np.sqrt(d2)
+            if _box_gap_sq(curve_box, i, curve_box, j) < cutoff_sq:
+                candidate[min(i, j), max(i, j)] = True
                 count += 1
-    return pairs[:count].copy(), dist[:count].copy()
+    return candidate, count
+
+
+@njit(cache=True)
+def _cell_hash(cx, cy, cz, mask):
+    # large odd multipliers spread neighbouring cells over the table (Teschner et al. 2003)
+    return ((cx * 73856093) ^ (cy * 19349663) ^ (cz * 83492791)) & mask
+
+
+@njit(cache=True)
+def _close_pairs(flat, offsets, cutoff, first_hit):
+    """Curve pairs (i < j) closer than ``cutoff`` and their distances (with ``first_hit``, some
+    distance below the cutoff: enough to decide contact).
+
+    Curve boxes propose pairs; the segments of the curves involved go into a hashed uniform grid
+    of cells of side cutoff + longest segment, keyed by segment midpoint, so that any two
+    segments closer than the cutoff lie in neighbouring cells. Each segment then meets only the
+    segments of the 27 cells around it, and of those only the ones of candidate partners whose
+    contact is not yet decided.
+    """
+    n = offsets.shape[0] - 1
+    curve_box, _, _ = _boxes(flat, offsets)
+    candidate, n_candidates = _candidate_curves(curve_box, cutoff)
+    cutoff_sq = cutoff * cutoff
+    if n_candidates == 0:
+        return np.empty((0, 2), dtype=np.int64), np.empty(0)
+    active = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if candidate[i, j]:
+                active[i] = True
+                active[j] = True
+    # segments of the active curves: start vertex, curve, midpoint cell
+    n_seg = 0
+    for k in range(n):
+        if active[k]:
+            n_seg += offsets[k + 1] - offsets[k] - 1
+    seg_vertex = np.empty(n_seg, dtype=np.int64)
+    seg_curve = np.empty(n_seg, dtype=np.int64)
+    mid = np.empty((n_seg, 3))
+    longest_sq = 0.0
+    m = 0
+    for k in range(n):
+        if not active[k]:
+            continue
+        for v in range(offsets[k], offsets[k + 1] - 1):
+            seg_vertex[m] = v
+            seg_curve[m] = k
+            length_sq = 0.0
+            for d in range(3):
+                mid[m, d] = 0.5 * (flat[v, d] + flat[v + 1, d])
+                length_sq += (flat[v + 1, d] - flat[v, d]) ** 2
+            longest_sq = max(longest_sq, length_sq)
+            m += 1
+    cell_size = cutoff + np.sqrt(longest_sq)
+    lo = np.empty(3)
+    for d in range(3):
+        lo[d] = mid[:, d].min()
+    cell = np.empty((n_seg, 3), dtype=np.int64)
+    limit = 2.0 ** 40                       # clipping keeps neighbours neighbours
+    for s in range(n_seg):
+        for d in range(3):
+            cell[s, d] = np.int64(min((mid[s, d] - lo[d]) / cell_size, limit))
+    table = 1
+    while table < 2 * n_seg:
+        table *= 2
+    mask = table - 1
+    bucket_start = np.zeros(table + 1, dtype=np.int64)
+    bucket = np.empty(n_seg, dtype=np.int64)
+    for s in range(n_seg):
+        bucket_start[_cell_hash(cell[s, 0], cell[s, 1], cell[s, 2], mask) + 1] += 1
+    for b in range(table):
+        bucket_start[b + 1] += bucket_start[b]
+    fill = bucket_start[:-1].copy()
+    for s in range(n_seg):
+        h = _cell_hash(cell[s, 0], cell[s, 1], cell[s, 2], mask)
+        bucket[fill[h]] = s
+        fill[h] += 1
+
+    best = np.full((n, n), cutoff_sq)
+    for s in range(n_seg):
+        i = seg_curve[s]
+        vs = seg_vertex[s]
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                for oz in range(-1, 2):
+                    cx = cell[s, 0] + ox
+                    cy = cell[s, 1] + oy
+                    cz = cell[s, 2] + oz
+                    h = _cell_hash(cx, cy, cz, mask)
+                    for b in range(bucket_start[h], bucket_start[h + 1]):
+                        t = bucket[b]
+                        j = seg_curve[t]
+                        if j <= i or not candidate[i, j]:
+                            continue
+                        if first_hit and best[i, j] < cutoff_sq:
+                            continue                # contact already decided
+                        if cell[t, 0] != cx or cell[t, 1] != cy or cell[t, 2] != cz:
+                            continue                # another cell sharing the bucket
+                        vt = seg_vertex[t]
+                        d2 = _segment_distance_sq_at(flat, vs, vt)
+                        if d2 < best[i, j]:
+                            best[i, j] = d2
+    count = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            if best[i, j] < cutoff_sq:
+                count += 1
+    pairs = np.empty((count, 2), dtype=np.int64)
+    dist = np.empty(count)
+    count = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            if best[i, j] < cutoff_sq:
+                pairs[count, 0] = i
+                pairs[count, 1] = j
+                dist[count] = np.sqrt(best[i, j])
+                count += 1
+    return pairs, dist
 
 
 def touching_pairs(flat, offsets, radius):
@@ -193,8 +317,9 @@ def pair_distances(curves, cutoff):
 def minimum_distance(a, b) -> float:
     """Smallest distance between two polylines (the tube-contact test of eq. 2 is < 2r)."""
     flat, offsets = pack_curves("curves", [a, b])
-    _, dist = _close_pairs(flat, offsets, np.inf, False)
-    return float(dist[0])
+    _, chunk_box, chunk_start = _boxes(flat, offsets)
+    return float(np.sqrt(_pair_distance_sq(flat, offsets, chunk_box, chunk_start, 0, 1,
+                                           np.inf, False)))
 
 
 def contact_link_from_pairs(n, pairs, links) -> np.ndarray:

@@ -89,66 +89,134 @@ def _atan2(y, x):
 
 
 @njit(cache=True)
-def _unit_row(px, py, pz, bx, by, bz, ux, uy, uz):
-    """One grid row: unit vectors from the point p to every vertex of b (0 where they meet)."""
-    for j in range(bx.shape[0]):
-        dx = bx[j] - px
-        dy = by[j] - py
-        dz = bz[j] - pz
-        d2 = dx * dx + dy * dy + dz * dz
-        inv = 1.0 / np.sqrt(d2) if d2 > 0.0 else 0.0
-        ux[j] = dx * inv
-        uy[j] = dy * inv
-        uz[j] = dz * inv
-
-
-@njit(cache=True)
 def _unit_grid(a, b, ux, uy, uz, bt):
-    """u_ij = (b_j - a_i) / |b_j - a_i| into the first (n_a, n_b) block of ux, uy, uz."""
+    """u_ij = (b_j - a_i) / |b_j - a_i| into the first (n_a, n_b) block of ux, uy, uz.
+
+    Points closer than 1e-150 count as coincident (u = 0, so their cells contribute nothing).
+    """
     nb = b.shape[0]
     for j in range(nb):
         bt[0, j] = b[j, 0]
         bt[1, j] = b[j, 1]
         bt[2, j] = b[j, 2]
     for i in range(a.shape[0]):
-        _unit_row(a[i, 0], a[i, 1], a[i, 2], bt[0, :nb], bt[1, :nb], bt[2, :nb],
-                  ux[i, :nb], uy[i, :nb], uz[i, :nb])
+        px = a[i, 0]
+        py = a[i, 1]
+        pz = a[i, 2]
+        for j in range(nb):
+            dx = bt[0, j] - px
+            dy = bt[1, j] - py
+            dz = bt[2, j] - pz
+            d2 = dx * dx + dy * dy + dz * dz
+            inv = 1.0 / np.sqrt(d2) if d2 > 1e-300 else 0.0
+            ux[i, j] = dx * inv
+            uy[i, j] = dy * inv
+            uz[i, j] = dz * inv
 
 
 @njit(cache=True)
-def _cell_row(r0x, r0y, r0z, r1x, r1y, r1z, acc):
-    """Add Omega/2 of the segment pairs (i, j) along one grid row to acc[j].
+def _cell_phase(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
+    """(Re, Im) of a complex number whose argument is Omega/2 of one grid cell.
 
-    Rows r0 = u[i, :] and r1 = u[i+1, :] (length ns + 1 for ns cells). Cell (i, j) has corners u00 = r0[j], u01 = r0[j+1],
-    u10 = r1[j], u11 = r1[j+1], split along the diagonal u00-u11 into the triangles
-    (u00, u01, u11) and (u00, u11, u10). ``acc`` is per column so that the loop carries no
-    serial sum and vectorises without fast-math; the loop starts at 0 so that numba knows the
-    index is non-negative and drops its wrap-around test, which would block vectorisation.
+    Corners u00 = a, u01 = b, u10 = c, u11 = d; the quadrilateral is split along the diagonal
+    u00-u11 into the triangles (u00, u01, u11) and (u00, u11, u10), whose van Oosterom-Strackee
+    terms d_k + i n_k multiply to add their half-angles. Coincident points (a zero vector) give
+    a phase of 0 or a zero number, which the callers read as 0.
     """
-    for j in range(acc.shape[0]):
-        ax = r0x[j]
-        ay = r0y[j]
-        az = r0z[j]
-        bx = r0x[j + 1]
-        by = r0y[j + 1]
-        bz = r0z[j + 1]
-        cx = r1x[j]
-        cy = r1y[j]
-        cz = r1z[j]
-        dx = r1x[j + 1]
-        dy = r1y[j + 1]
-        dz = r1z[j + 1]
-        # cross product along the shared diagonal, u00 x u11
-        kx = ay * dz - az * dy
-        ky = az * dx - ax * dz
-        kz = ax * dy - ay * dx
-        ad = ax * dx + ay * dy + az * dz
-        n1 = -(bx * kx + by * ky + bz * kz)     # u00 . (u01 x u11)
-        n2 = cx * kx + cy * ky + cz * kz        # u00 . (u11 x u10)
-        d1 = 1.0 + (ax * bx + ay * by + az * bz) + ad + (bx * dx + by * dy + bz * dz)
-        d2 = 1.0 + ad + (ax * cx + ay * cy + az * cz) + (dx * cx + dy * cy + dz * cz)
+    # cross product along the shared diagonal, u00 x u11
+    kx = ay * dz - az * dy
+    ky = az * dx - ax * dz
+    kz = ax * dy - ay * dx
+    ad = ax * dx + ay * dy + az * dz
+    n1 = -(bx * kx + by * ky + bz * kz)     # u00 . (u01 x u11)
+    n2 = cx * kx + cy * ky + cz * kz        # u00 . (u11 x u10)
+    d1 = 1.0 + (ax * bx + ay * by + az * bz) + ad + (bx * dx + by * dy + bz * dz)
+    d2 = 1.0 + ad + (ax * cx + ay * cy + az * cz) + (dx * cx + dy * cy + dz * cz)
+    return d1 * d2 - n1 * n2, n1 * d2 + n2 * d1
+
+
+@njit(cache=True)
+def _octant_centre(x, y):
+    """The centre of the octant holding arg(x + iy): within pi/8 of the argument itself."""
+    r = 3.0 * _QUARTER_PI / 2.0 if abs(y) > abs(x) else _QUARTER_PI / 2.0
+    r = _PI - r if x < 0.0 else r
+    return -r if y < 0.0 else r
+
+
+@njit(cache=True)
+def _cell_row(ux, uy, uz, i, j0, n, acc):
+    """Add Omega/2 of cells (i, j0 .. j0 + n - 1) to acc[j].
+
+    ``acc`` is per column so that the loop carries no serial sum and vectorises without
+    fast-math. The grids are indexed in place, with scalars passed down: numba reference-counts
+    every array view or array argument, which costs more than a short row of cells.
+    """
+    # unsigned column indices: numba then drops its negative-index test, which would
+    # otherwise keep LLVM from vectorising the loop
+    first = np.uint64(j0)
+    one = np.uint64(1)
+    for k in range(n):
+        j = first + np.uint64(k)
+        jn = j + one
+        x, y = _cell_phase(ux[i, j], uy[i, j], uz[i, j], ux[i, jn], uy[i, jn], uz[i, jn],
+                           ux[i + 1, j], uy[i + 1, j], uz[i + 1, j],
+                           ux[i + 1, jn], uy[i + 1, jn], uz[i + 1, jn])
         # arg((d1 + i n1)(d2 + i n2)) = Omega_1/2 + Omega_2/2, exact since |Omega| < 2 pi
-        acc[j] += _atan2(n1 * d2 + n2 * d1, d1 * d2 - n1 * n2)
+        acc[j] += _atan2(y, x)
+
+
+@njit(cache=True)
+def _cell_rows4(ux, uy, uz, i, j0, n, self_pairs, acc):
+    """Cells (i .. i+3, j) for j0 <= j < j0 + n, with one atan2 for every four cells.
+
+    The four phases are multiplied; the argument of the product is their sum only modulo
+    2 pi, so the sum of the four octant centres (each within pi/8 of its cell's phase, so the
+    sum within pi/2 of the true total) picks the multiple of 2 pi. With ``self_pairs`` the
+    rows start at column j0 = i + 2, and the cells (i + c, j0 + k) with k < c are neighbours:
+    they count as 1 + 0i.
+    """
+    # unsigned column indices: numba then drops its negative-index test, which would
+    # otherwise keep LLVM from vectorising the loop
+    first = np.uint64(j0)
+    one = np.uint64(1)
+    for k in range(n):
+        j = first + np.uint64(k)
+        jn = j + one
+        x0, y0 = _cell_phase(ux[i, j], uy[i, j], uz[i, j],
+                             ux[i, jn], uy[i, jn], uz[i, jn],
+                             ux[i + 1, j], uy[i + 1, j], uz[i + 1, j],
+                             ux[i + 1, jn], uy[i + 1, jn], uz[i + 1, jn])
+        x1, y1 = _cell_phase(ux[i + 1, j], uy[i + 1, j], uz[i + 1, j],
+                             ux[i + 1, jn], uy[i + 1, jn], uz[i + 1, jn],
+                             ux[i + 2, j], uy[i + 2, j], uz[i + 2, j],
+                             ux[i + 2, jn], uy[i + 2, jn], uz[i + 2, jn])
+        x2, y2 = _cell_phase(ux[i + 2, j], uy[i + 2, j], uz[i + 2, j],
+                             ux[i + 2, jn], uy[i + 2, jn], uz[i + 2, jn],
+                             ux[i + 3, j], uy[i + 3, j], uz[i + 3, j],
+                             ux[i + 3, jn], uy[i + 3, jn], uz[i + 3, jn])
+        x3, y3 = _cell_phase(ux[i + 3, j], uy[i + 3, j], uz[i + 3, j],
+                             ux[i + 3, jn], uy[i + 3, jn], uz[i + 3, jn],
+                             ux[i + 4, j], uy[i + 4, j], uz[i + 4, j],
+                             ux[i + 4, jn], uy[i + 4, jn], uz[i + 4, jn])
+        # a zero phase (coincident points) or a masked neighbour pair counts as 1 + 0i
+        skip1 = (x1 == 0.0 and y1 == 0.0) or (self_pairs and k < 1)
+        skip2 = (x2 == 0.0 and y2 == 0.0) or (self_pairs and k < 2)
+        skip3 = (x3 == 0.0 and y3 == 0.0) or (self_pairs and k < 3)
+        x0 = 1.0 if x0 == 0.0 and y0 == 0.0 else x0
+        x1 = 1.0 if skip1 else x1
+        y1 = 0.0 if skip1 else y1
+        x2 = 1.0 if skip2 else x2
+        y2 = 0.0 if skip2 else y2
+        x3 = 1.0 if skip3 else x3
+        y3 = 0.0 if skip3 else y3
+        centre = (_octant_centre(x0, y0) + _octant_centre(x1, y1) + _octant_centre(x2, y2)
+                  + _octant_centre(x3, y3))
+        px = x0 * x1 - y0 * y1
+        py = x0 * y1 + y0 * x1
+        qx = x2 * x3 - y2 * y3
+        qy = x2 * y3 + y2 * x3
+        angle = _atan2(px * qy + py * qx, px * qx - py * qy)
+        acc[j] += angle + _TWO_PI * np.floor((centre - angle) / _TWO_PI + 0.5)
 
 
 @njit(cache=True)
@@ -156,16 +224,23 @@ def _grid_half_angles(ux, uy, uz, na, nb, self_pairs, acc):
     """Sum of Omega/2 over the segment pairs of the (na, nb) vertex grid.
 
     With ``self_pairs`` (writhe) only cells j >= i + 2 count: a segment with itself or with its
-    neighbour is coplanar and contributes nothing.
+    neighbour is coplanar and contributes nothing. Rows go four at a time, the rest one by one.
     """
     ns = nb - 1
     for j in range(ns):
         acc[j] = 0.0
-    for i in range(na - 1):
+    i = 0
+    while i + 4 <= na - 1:
+        j0 = i + 2 if self_pairs else 0
+        if j0 >= ns:
+            break
+        _cell_rows4(ux, uy, uz, i, j0, ns - j0, self_pairs, acc)
+        i += 4
+    while i < na - 1:
         j0 = i + 2 if self_pairs else 0
         if j0 < ns:
-            _cell_row(ux[i, j0:nb], uy[i, j0:nb], uz[i, j0:nb], ux[i + 1, j0:nb],
-                      uy[i + 1, j0:nb], uz[i + 1, j0:nb], acc[j0:ns])
+            _cell_row(ux, uy, uz, i, j0, ns - j0, acc)
+        i += 1
     total = 0.0
     for j in range(ns):
         total += acc[j]

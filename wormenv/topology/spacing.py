@@ -13,13 +13,14 @@ from wormenv.topology.curves import pack_curves
 
 
 @njit(cache=True)
-def _point_segment_distance_sq(p, q0, q1):
-    dx = q1[0] - q0[0]
-    dy = q1[1] - q0[1]
-    dz = q1[2] - q0[2]
-    rx = p[0] - q0[0]
-    ry = p[1] - q0[1]
-    rz = p[2] - q0[2]
+def _point_segment_distance_sq(px, py, pz, flat, s):
+    """Squared distance from the point p to the segment flat[s]-flat[s+1]."""
+    dx = flat[s + 1, 0] - flat[s, 0]
+    dy = flat[s + 1, 1] - flat[s, 1]
+    dz = flat[s + 1, 2] - flat[s, 2]
+    rx = px - flat[s, 0]
+    ry = py - flat[s, 1]
+    rz = pz - flat[s, 2]
     e = dx * dx + dy * dy + dz * dz
     t = (rx * dx + ry * dy + rz * dz) / e if e > 0.0 else 0.0
     t = min(max(t, 0.0), 1.0)
@@ -38,23 +39,23 @@ def _nearest_other(flat, offsets, vertex_of_curve):
     _, chunk_box, chunk_start = _boxes(flat, offsets)
     n = offsets.shape[0] - 1
     out = np.empty(n)
-    point_box = np.empty(6)
+    point_box = np.empty((1, 6))
     for i in range(n):
-        p = flat[vertex_of_curve[i]]
+        v = vertex_of_curve[i]
         for d in range(3):
-            point_box[d] = p[d]
-            point_box[d + 3] = p[d]
+            point_box[0, d] = flat[v, d]
+            point_box[0, d + 3] = flat[v, d]
         best = np.inf
         for j in range(n):
             if j == i:
                 continue
             for c in range(chunk_start[j], chunk_start[j + 1]):
-                if _box_gap_sq(point_box, chunk_box[c]) >= best:
+                if _box_gap_sq(point_box, 0, chunk_box, c) >= best:
                     continue
                 s0 = offsets[j] + (c - chunk_start[j]) * _CHUNK
                 s1 = min(s0 + _CHUNK, offsets[j + 1] - 1)
                 for s in range(s0, s1):
-                    best = min(best, _point_segment_distance_sq(p, flat[s], flat[s + 1]))
+                    best = min(best, _point_segment_distance_sq(flat[v, 0], flat[v, 1], flat[v, 2], flat, s))
         out[i] = np.sqrt(best)
     return out
 
