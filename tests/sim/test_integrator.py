@@ -147,12 +147,16 @@ def test_stability_bound_admits_the_presets_and_scales_with_stiffness():
     bound = it.stability_bound(slow.worm, k_wall)
     assert slow.dt < bound < 2 * slow.dt
     assert fast.dt < it.stability_bound(fast.worm, 10 * k_wall, vertex_contact=True)
+    # closest-point contact is stiffer per vertex: the paper's dt is too large for it, half is not
+    segment = it.stability_bound(slow.worm, k_wall, contact_model="segment")
+    assert segment < slow.dt < 2 * segment
     # without contact and wall the bound is the chain's 2 / omega_max = sqrt(l0 m / EA)
     stiff = slow.worm
     no_contact = WormParams(contact_modulus=1e-12)
     m = stiff.density * stiff.area * stiff.edge_length
     expected = math.sqrt(m * stiff.edge_length / stiff.stretching_stiffness)
     assert it.stability_bound(no_contact) == pytest.approx(expected, rel=1e-6)
+    assert it.stability_bound(stiff, contact_model="none") == pytest.approx(expected, rel=1e-6)
 
 
 def test_advance_positions_flags_non_finite_motion():

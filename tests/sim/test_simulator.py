@@ -291,3 +291,58 @@ def test_energy_never_rises_through_a_segment_contact(friction):
     rises = np.diff(energies)
     assert rises.max() <= 1e-11 * energies[0], rises.max()
     assert ("friction" in sim.active_terms) == friction
+
+
+# --- dynamic twist ----------------------------------------------------------------------------
+TWIST = Fidelity(noise=False, twist=True, name="twist")
+
+
+def test_twisted_bent_worm_loses_energy_monotonically():
+    """Bending + twist + kinetic (translational and twist) energy never rises, noise and drive
+    off, while a bent worm with a uniform twist of one turn relaxes."""
+    sim = Simulator(passive(), arc(np.pi), scene="free", fidelity=TWIST.replace(dt_factor=0.1),
+                    seed=0)
+    ne = sim.n_vertices - 1
+    sim._tw_state[0][:] = np.linspace(0.0, 2 * np.pi, ne)     # theta ramp: one full turn
+    sim._a = sim._initial_acceleration()                       # start at rest from there
+    start = sim.energy()
+    assert start["twist"] > 0.5 * start["total"]
+    energies = [start["total"]]
+    for _ in range(1500):
+        sim.step()
+        energies.append(sim.energy()["total"])
+    rises = np.diff(energies)
+    assert rises.max() <= 1e-11 * energies[0], rises.max()
+    end = sim.energy()
+    assert end["twist"] < 0.5 * start["twist"]
+    assert "twist" in sim.active_terms
+
+
+def test_untwisted_straight_worm_stays_untwisted():
+    sim = Simulator(passive(), straight(1, z=2.0), scene="free", fidelity=TWIST, seed=0)
+    sim.set_head_command(0, 0.0, 28.0)
+    sim.step(300)
+    assert np.abs(sim._tw_state[0]).max() < 1e-12
+    assert np.abs(sim._tw_state[8]).max() < 1e-12          # reference twist
+    assert sim.energy()["twist"] < 1e-20
+
+
+def test_checkpoint_with_twist_continues_bit_identically(tmp_path):
+    fid = Fidelity(twist=True)
+    ref = Simulator.from_preset("paper-slow", ic="8_worms", seed=5, fidelity=fid)
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=5, fidelity=fid)
+    ref.step(120)
+    sim.step(70)
+    restored = Simulator.load(sim.save(tmp_path / "twist.npz"))
+    restored.step(50)
+    np.testing.assert_array_equal(restored.positions, ref.positions)
+    for a, b in zip(restored._tw_state, ref._tw_state):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_segment_contact_at_the_papers_dt_is_refused():
+    """Closest-point contact is stiffer per vertex than the authors' split: at dt = 0.373 ms every
+    8-worm run blew up within 3500 steps, so the bound refuses it and names dt."""
+    with pytest.raises(ValueError, match="dt"):
+        Simulator.from_preset("paper-slow", ic="8_worms", fidelity=Fidelity(contact_model="segment"))
+    Simulator.from_preset("paper-slow", ic="8_worms", fidelity="accurate")   # dt / 2 is fine

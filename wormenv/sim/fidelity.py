@@ -11,7 +11,7 @@ careful:
   distance, weight |e_i . e_j|), friction implicit in the new velocity, solved by conjugate
   gradients to a tolerance.
 - ``accurate``: closest-point (``segment``) contact that does not let worms pass through each
-  other, half the time step, a tighter solver tolerance, and dynamic twist when it is available.
+  other, half the time step, a tighter solver tolerance, and dynamic twist (eq. 6b).
 """
 from __future__ import annotations
 
@@ -94,7 +94,7 @@ FIDELITY_PRESETS = {
     "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
     "paper": Fidelity(name="paper"),
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
-                         twist=False, name="accurate"),
+                         twist=True, name="accurate"),
 }
 
 

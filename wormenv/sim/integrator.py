@@ -52,20 +52,25 @@ def vertex_lengths(n_vertices: int, edge_length: float) -> np.ndarray:
 
 
 def stability_bound(worm, wall_stiffness: float = 0.0, vertex_contact: bool = False,
-                    mass_scale: float = 1.0) -> float:
+                    mass_scale: float = 1.0, contact_model: str = "paper") -> float:
     """The largest dt (s) for which the explicit position update stays stable.
 
     Velocity Verlet is stable for omega_max dt < 2. A vertex of mass m = rho A l0 is held by two
     stretching springs EA / l0 (the chain's top mode has omega^2 = 4 EA / (l0 m)), the wall
-    (``wall_stiffness``) and one link-link contact at the onset of overlap: the force
-    |e_i . e_j| dV/dp (sec. 2.2.1) has stiffness K l0^2 / (2 h_eff) in the separation. Vertex
-    contact adds K l0^2 / (2 h_eff,v) with its own radius. Deep overlaps stiffen the contact by
+    (``wall_stiffness``) and link-link contact at the onset of overlap: one pair's force
+    w dV/dp (sec. 2.2.1, w ~ l0^2) has stiffness K l0^2 / (2 h_eff) in the separation. The
+    ``paper`` model splits it half and half over the four end vertices; counted once per vertex
+    this covers the two to four pairs a vertex of two parallel worms takes part in. The
+    ``segment`` model can put a pair's whole force on one vertex (closest point at a link end),
+    and a vertex at a crossing is the closest point of up to four pairs: counted four times.
+    Vertex contact adds K l0^2 / (2 h_eff,v). Deep overlaps stiffen the contact by
     1 + 3 p0 p^2; the run-time guard (`SimulationUnstable`) catches a step that went there.
     """
     l0 = worm.edge_length
     mass = worm.density * worm.area * l0 * mass_scale
     k_stretch = worm.stretching_stiffness / l0
-    k_contact = worm.contact_stiffness * l0 ** 2 / (2.0 * worm.link_contact_radius)
+    pairs = {"paper": 1.0, "segment": 4.0, "none": 0.0}[contact_model]
+    k_contact = pairs * worm.contact_stiffness * l0 ** 2 / (2.0 * worm.link_contact_radius)
     if vertex_contact:
         k_contact += worm.contact_stiffness * l0 ** 2 / (2.0 * worm.vertex_contact_radius)
     omega2 = (4.0 * k_stretch + wall_stiffness + k_contact) / mass
@@ -375,3 +380,67 @@ class VelocitySolver:
                           self.scratch)
         self.last_iterations = iters
         return iters
+
+
+# --- dynamic twist (eq. 6b) -------------------------------------------------------------------
+@njit(cache=True)
+def twist_velocity_solve(x, omega, alpha, torques, inertia, drag, viscous, dt, omega_out,
+                         diag, off, rhs):
+    """The twist rate of the same scheme: (I + dt C_tw / 2) w' = I (w + dt a_w / 2) + dt tau / 2.
+
+    Per edge: I = rho J l0, drag gamma_d J l0, and the viscous twist operator of eq. 6b between
+    neighbouring edges (``twist.twist_viscous_torques``): eta J / l0 on the diagonal per
+    neighbour and -eta J cos(phi_i) / l0 off it, phi_i the turning angle at the vertex between.
+    One tridiagonal solve per worm; ``diag``, ``rhs`` (n_edges,), ``off`` (n_edges - 1,) scratch.
+    """
+    n_worms, n_edges = omega.shape[0], omega.shape[1]
+    half = 0.5 * dt
+    for w in range(n_worms):
+        for e in range(n_edges):
+            diag[e] = inertia + half * drag
+            rhs[e] = inertia * (omega[w, e] + half * alpha[w, e]) + half * torques[w, e]
+        for i in range(1, n_edges):
+            a0 = x[w, i, 0] - x[w, i - 1, 0]
+            a1 = x[w, i, 1] - x[w, i - 1, 1]
+            a2 = x[w, i, 2] - x[w, i - 1, 2]
+            b0 = x[w, i + 1, 0] - x[w, i, 0]
+            b1 = x[w, i + 1, 1] - x[w, i, 1]
+            b2 = x[w, i + 1, 2] - x[w, i, 2]
+            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            cos_phi = (a0 * b0 + a1 * b1 + a2 * b2) / (la * lb) if la * lb > 0.0 else 1.0
+            g = half * viscous
+            diag[i - 1] += g
+            diag[i] += g
+            off[i - 1] = -g * cos_phi
+        # Thomas, in place: forward elimination then back substitution
+        for e in range(1, n_edges):
+            m = off[e - 1] / diag[e - 1]
+            diag[e] -= m * off[e - 1]
+            rhs[e] -= m * rhs[e - 1]
+        omega_out[w, n_edges - 1] = rhs[n_edges - 1] / diag[n_edges - 1]
+        for e in range(n_edges - 2, -1, -1):
+            omega_out[w, e] = (rhs[e] - off[e] * omega_out[w, e + 1]) / diag[e]
+
+
+@njit(cache=True)
+def advance_angles(theta, omega, alpha, dt, out):
+    """theta' = theta + dt omega + dt^2 alpha / 2."""
+    half_dt2 = 0.5 * dt * dt
+    for w in range(theta.shape[0]):
+        for e in range(theta.shape[1]):
+            out[w, e] = theta[w, e] + dt * omega[w, e] + half_dt2 * alpha[w, e]
+
+
+@njit(cache=True)
+def finish_twist(omega_new, omega, alpha, dt, alpha_out):
+    """a_w' = 2 (w' - w) / dt - a_w; False if anything is not finite."""
+    inv = 2.0 / dt
+    ok = True
+    for w in range(omega.shape[0]):
+        for e in range(omega.shape[1]):
+            val = inv * (omega_new[w, e] - omega[w, e]) - alpha[w, e]
+            alpha_out[w, e] = val
+            if not (math.isfinite(val) and math.isfinite(omega_new[w, e])):
+                ok = False
+    return ok

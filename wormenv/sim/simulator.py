@@ -33,6 +33,7 @@ from wormenv.sim import contact as ct
 from wormenv.sim import elastic as el
 from wormenv.sim import grid as gr
 from wormenv.sim import integrator as it
+from wormenv.sim import twist as tw
 from wormenv.sim.drive import HeadDrive, advance_head_drive, head_direction, head_drive_forces
 from wormenv.sim.fidelity import Fidelity, as_fidelity
 
@@ -46,22 +47,13 @@ SKIN_FRACTION = 1.0
 # Deepest overlap allowed between two initial worms: link midpoints closer than this many h.
 MIN_INITIAL_SEPARATION = 1.0
 CHECKPOINT_VERSION = 1
-ENERGY_TERMS = ("stretching", "bending", "link_contact", "vertex_contact", "floor", "wall")
+ENERGY_TERMS = ("stretching", "bending", "link_contact", "vertex_contact", "floor", "wall",
+                "twist")
 _LINK_MODELS = {"none": 0, "paper": 1, "segment": 2}
 _INTEGRATORS = {"implicit-cg": 0, "implicit-sweeps": 1, "implicit-lagged": 2}
 
-try:   # the kernels engineer's friction of eq. 7a, once it has landed
-    from wormenv.sim.friction import friction_pairs
-    HAVE_FRICTION = True
-except ModuleNotFoundError as _exc:   # pragma: no cover - only until friction.py lands
-    if _exc.name != "wormenv.sim.friction":
-        raise
-    HAVE_FRICTION = False
-
-    @njit(cache=True)
-    def friction_pairs(x, pairs, h, l0):
-        """Placeholder with no pairs: never called while HAVE_FRICTION is False."""
-        return (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
+from wormenv.sim.friction import friction_pairs, twist_friction_torques  # noqa: E402
+HAVE_FRICTION = True
 
 
 def _optional(module: str):
@@ -139,6 +131,7 @@ class Simulator:
         self._steps = 0
         self.drive = HeadDrive(params.drive, self.n_worms, self.dt, self.rng,
                                noise=self.fidelity.noise, theta0=self._head_angles(positions))
+        self._init_twist()
         self._draw_block()
         self._rebuild_pairs(self._x)
         self._a = self._initial_acceleration()
@@ -163,10 +156,7 @@ class Simulator:
         self.n_worms, self.n_vertices = positions.shape[0], positions.shape[1]
         self.rest_length = worm.edge_length
         self.dt = p.dt * f.dt_factor
-        self.twist_kernels = _optional("wormenv.sim.twist") if f.twist else None
-        if f.twist and self.twist_kernels is None:
-            raise ValueError("fidelity.twist=True needs wormenv.sim.twist, which is not "
-                             "available yet; use twist=False")
+        self.twist_on = bool(f.twist)
         self.link_model = f.contact_model
         vc = p.vertex_contact if f.vertex_contact is None else f.vertex_contact
         self.vertex_contact_on = bool(vc)
@@ -178,13 +168,14 @@ class Simulator:
                                / self.rest_length)
         self.soft_walls = s.walls == "soft"
         wall_k = self.wall_stiffness if (s.kind == "dish" and self.soft_walls) else 0.0
-        self.dt_bound = it.stability_bound(worm, wall_k, self.vertex_contact_on)
+        self.dt_bound = it.stability_bound(worm, wall_k, self.vertex_contact_on,
+                                           contact_model=self.link_model)
         check_positive("dt", self.dt)
         if self.dt > self.dt_bound:
             raise ValueError(f"dt = {self.dt:.4g} s exceeds the stability bound "
                              f"{self.dt_bound:.4g} s of the explicit position update "
-                             f"(stretching EA/l0, contact K, wall stiffness); use dt <= "
-                             f"{self.dt_bound:.4g}")
+                             f"(stretching EA/l0, {self.link_model} contact K, wall stiffness);"
+                             f" use dt <= {self.dt_bound:.4g} (Fidelity.dt_factor)")
         if s.kind == "periodic" and self.link_model != "none":
             raise ValueError("scene 'periodic': contact across the box faces needs a periodic "
                              "pair search, which wormenv.sim.grid does not offer yet; use "
@@ -207,9 +198,11 @@ class Simulator:
         # segment model must skip |i - j| <= ceil(2 h_eff / l0) or a straight worm repels itself.
         self.link_exclude = (max(1, int(math.ceil(2.0 * self.h_link / self.rest_length - 1e-9)))
                              if self.link_model == "segment" else 1)
-        # random numbers per step: force noise (N n 3) then the drive's normals (5 N)
+        # random numbers per step: force noise (N n 3), the drive's normals (5 N), twist noise
+        # (N (n - 1)) when twist is on
         self._n_force_normals = self.n_worms * self.n_vertices * 3 if f.noise else 0
-        self._n_normals = self._n_force_normals + 5 * self.n_worms
+        self._n_twist_normals = self.n_worms * (self.n_vertices - 1) if (f.noise and f.twist) else 0
+        self._n_normals = self._n_force_normals + 5 * self.n_worms + self._n_twist_normals
         self._block = max(1, min(1000, 400_000 // max(self._n_normals, 1)))
         shape = (self.n_worms, self.n_vertices, 3)
         self._x_new = np.zeros(shape)
@@ -219,6 +212,27 @@ class Simulator:
         self._energy_out = np.zeros(len(ENERGY_TERMS))
         self._x_ref = np.zeros(shape)
         self._friction_pairs = None
+        # dynamic twist (eq. 6b): per-edge angle, rate, its acceleration, frames; constants
+        ne = self.n_vertices - 1
+        self._tw_state = None
+        self._tw_scratch = (np.zeros((self.n_worms, ne)), np.zeros(ne), np.zeros(ne),
+                            np.zeros(ne))
+        self._tw_const = np.array([
+            worm.density * worm.polar_moment * self.rest_length,            # inertia rho J l0
+            worm.skin_drag * worm.polar_moment * self.rest_length,          # drag gamma_d J l0
+            worm.viscosity * worm.polar_moment / self.rest_length,          # eta J / l0
+            worm.twisting_stiffness,                                        # mu_b J
+            math.sqrt(2.0 * worm.twist_noise * self.rest_length / self.dt) if f.noise else 0.0,
+            worm.friction * worm.polar_moment if self.friction_on else 0.0,  # zeta_tw J
+        ])
+
+    def _init_twist(self):
+        """Untwisted worms at rest: theta = omega = 0, frames with zero reference twist."""
+        N, ne = self.n_worms, self.n_vertices - 1
+        tangent, director = tw.initial_reference_frame(self._x)
+        self._tw_state = [np.zeros((N, ne)) for _ in range(6)] + [
+            tangent, director, np.zeros((N, ne - 1)), tangent.copy(), director.copy(),
+            np.zeros((N, ne - 1))]
 
     def _head_angles(self, x):
         """The drive starts along each head's horizontal tangent (random if it is vertical)."""
@@ -312,15 +326,25 @@ class Simulator:
             if self.scene.has_floor:
                 e["floor"] = bd.floor_forces(x, worm.radius, self.wall_stiffness, forces)
             e["wall"] = bd.wall_forces(x, self.scene.dish_radius, self.wall_stiffness, forces)
+        if self.twist_on and self._tw_state is not None:
+            theta, ref_twist = self._tw_state[0], self._tw_state[8]
+            e["twist"] = tw.twist_forces(x, theta, ref_twist, self.rest_length,
+                                         worm.twisting_stiffness, forces,
+                                         np.zeros_like(theta))
         if force_noise is not None:
             it.add_force_noise(self.noise_amplitude, force_noise, forces)
         return e
 
     def _initial_acceleration(self):
+        """a_0 = M^{-1} F(x_0) and the twist's I^{-1} tau(x_0, theta_0), for a start at rest."""
         self._compute_forces(self._x, self._forces, None)
         a = np.zeros_like(self._x)
-        # a_0 = M^{-1} (F(x_0) - C v_0) with v_0 = 0
         a[:] = self._forces / self.dissipation.mass[None, :, None]
+        if self.twist_on:
+            torques = np.zeros_like(self._tw_state[0])
+            tw.twist_forces(self._x, self._tw_state[0], self._tw_state[8], self.rest_length,
+                            self.params.worm.twisting_stiffness, np.zeros_like(self._x), torques)
+            self._tw_state[2][:] = torques / self._tw_const[0]
         return a
 
     def _update_friction(self, x):
@@ -370,10 +394,13 @@ class Simulator:
             dr.ou_amplitude, dr.force_noise_amplitude,
             self.friction_on, _INTEGRATORS[self.fidelity.integrator], self.solver.tol,
             self.fidelity.max_iter, self.fidelity.sweeps, self.solver.scale,
-            MAX_STEP_FRACTION * worm.radius)
+            MAX_STEP_FRACTION * worm.radius,
+            self.twist_on, tuple(self._tw_state), self._tw_scratch, self._tw_const,
+            self._n_twist_normals)
         (done, status, self._cursor, self._x, self._v, self._a, self._x_new,
          self._v_new, self._a_new, self._link_pairs, self._vertex_pairs,
-         self.solver.last_iterations) = out
+         self.solver.last_iterations, tw_state) = out
+        self._tw_state = list(tw_state)
         self._steps += done
         self._time = self._steps * self.dt
         return done, status
@@ -484,7 +511,7 @@ class Simulator:
     def active_terms(self) -> tuple:
         terms = []
         terms += ["stretching", "bending"]
-        if self.twist_kernels is not None:
+        if self.twist_on:
             terms.append("twist")
         if self.link_model != "none":
             terms.append(f"link_contact:{self.link_model}")
@@ -511,6 +538,8 @@ class Simulator:
         scratch = np.zeros_like(self._x)
         e = self._compute_forces(self._x, scratch, None)
         e["kinetic"] = it.kinetic_energy(self.dissipation.mass, self._v)
+        if self.twist_on:
+            e["twist_kinetic"] = 0.5 * self._tw_const[0] * float(np.sum(self._tw_state[1] ** 2))
         e["total"] = float(sum(e.values()))
         return {k: float(v) for k, v in e.items()}
 
@@ -527,7 +556,7 @@ class Simulator:
         d = self.drive.state()
         np.savez(path, header=json.dumps(_plain(header)), x=self._x, v=self._v, a=self._a,
                  normals=self._normals, uniforms=self._uniforms, link_pairs=self._link_pairs,
-                 x_ref=self._x_ref,
+                 x_ref=self._x_ref, **{f"twist_{i}": a for i, a in enumerate(self._tw_state)},
                  vertex_pairs=self._vertex_pairs, **{f"drive_{k}": v for k, v in d.items()})
         return path
 
@@ -560,6 +589,7 @@ class Simulator:
         sim._normals, sim._uniforms = arrays["normals"], arrays["uniforms"]
         sim._cursor = int(header["cursor"])
         sim._x_ref = np.ascontiguousarray(arrays["x_ref"])
+        sim._tw_state = [np.ascontiguousarray(arrays[f"twist_{i}"]) for i in range(12)]
         sim._link_pairs = np.ascontiguousarray(arrays["link_pairs"], dtype=np.int64)
         sim._vertex_pairs = np.ascontiguousarray(arrays["vertex_pairs"], dtype=np.int64)
         sim._update_friction(sim._x)
@@ -626,7 +656,8 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                noise_amp, normals, uniforms, cursor, n_force,
                theta, sign, Q, controlled, cmd_turn, cmd_force,
                alpha, rot_amp, flip_prob, q, ou_decay, ou_amp, head_noise_amp,
-               friction_on, integrator, tol, max_iter, sweeps, friction_scale, max_move):
+               friction_on, integrator, tol, max_iter, sweeps, friction_scale, max_move,
+               twist_on, tw_state, tw_scratch, tw_const, n_twist):
     """``n_steps`` steps of the scheme (see the module docstring), committed one by one.
 
     (x, v, a) is the state, (xb, vb, ab) the buffers of the next one; they are swapped at each
@@ -634,6 +665,11 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
     2: a non-finite velocity. On a failure the returned state is the last good one.
     """
     n_worms, n = x.shape[0], x.shape[1]
+    (tw_theta, omega, alpha_w, tw_theta_b, omega_b, alpha_b, tangent, director, ref_twist,
+     tangent_b, director_b, ref_twist_b) = tw_state
+    torques, tw_diag, tw_off, tw_rhs = tw_scratch
+    tw_inertia, tw_drag, tw_visc, mu_j, tw_noise, zeta_tw_j = (
+        tw_const[0], tw_const[1], tw_const[2], tw_const[3], tw_const[4], tw_const[5])
     xi_head = np.empty((n_worms, 3))
     iters = 0
     done = 0
@@ -665,6 +701,24 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
         _forces_at(xb, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
                    link_model, vertex_on, new_link, new_vertex, wall_mode, floor_on,
                    dish_radius, k_wall)
+        if twist_on:
+            # frames carried to x' by parallel transport in time (into the buffers, so that
+            # a failed step leaves the old ones), then the twist energy at (x', theta')
+            tangent_b[:] = tangent
+            director_b[:] = director
+            ref_twist_b[:] = ref_twist
+            tw.advance_reference_frame(xb, tangent_b, director_b, ref_twist_b)
+            it.advance_angles(tw_theta, omega, alpha_w, dt, tw_theta_b)
+            torques[:] = 0.0
+            energies[6] = tw.twist_forces(xb, tw_theta_b, ref_twist_b, rest_length, mu_j, forces,
+                                          torques)
+            if zeta_tw_j > 0.0:
+                twist_friction_torques(xb, v, new_link, h_link, zeta_tw_j, torques)
+            if n_twist > 0:
+                base_tw = n_force + 5 * n_worms
+                for w in range(n_worms):
+                    for e in range(n - 1):
+                        torques[w, e] += tw_noise * row[base_tw + w * (n - 1) + e]
         if n_force > 0:
             it.add_force_noise(noise_amp, row[:n_force].reshape((n_worms, n, 3)), forces)
         for w in range(n_worms):
@@ -694,6 +748,18 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
         if not it.finish_step(vb, v, a, dt, ab):
             status = 2
             break
+        if twist_on:
+            it.twist_velocity_solve(xb, omega, alpha_w, torques, tw_inertia, tw_drag, tw_visc,
+                                    dt, omega_b, tw_diag, tw_off, tw_rhs)
+            if not it.finish_twist(omega_b, omega, alpha_w, dt, alpha_b):
+                status = 2
+                break
+            tw_theta, tw_theta_b = tw_theta_b, tw_theta
+            omega, omega_b = omega_b, omega
+            alpha_w, alpha_b = alpha_b, alpha_w
+            tangent, tangent_b = tangent_b, tangent
+            director, director_b = director_b, director
+            ref_twist, ref_twist_b = ref_twist_b, ref_twist
         # 4. commit
         x, xb = xb, x
         v, vb = vb, v
@@ -707,7 +773,9 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                            uniforms[cursor], row[base + 4 * n_worms:base + 5 * n_worms])
         cursor += 1
         done += 1
-    return (done, status, cursor, x, v, a, xb, vb, ab, link_pairs, vertex_pairs, iters)
+    return (done, status, cursor, x, v, a, xb, vb, ab, link_pairs, vertex_pairs, iters,
+            (tw_theta, omega, alpha_w, tw_theta_b, omega_b, alpha_b, tangent, director,
+             ref_twist, tangent_b, director_b, ref_twist_b))
 
 
 def _plain(value):
