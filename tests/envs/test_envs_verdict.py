@@ -17,7 +17,7 @@ def test_chirality_gait_verdict_over_five_seeds():
     # above 2 by alpha t ~ 100 in the reference run), gamma = 0.1 stays untangled.
     # The agent acts every 64 dt (24 ms, alpha dt_c = 0.2) instead of 16 dt to keep the test
     # short: the simulator's gait for the other worms is unchanged, the agent's flips are
-    # quantised to 24 ms (1 / lambda = 1/(alpha / 2 pi gamma) >= 75 ms). The default control
+    # quantised to 24 ms (the mean time between flips, 2 pi gamma / alpha, is >= 75 ms). The default control
     # interval: `python -m benchmarks.bench_envs --verdict` (docs/envs.md).
     seeds = range(5)
     control_dt = 64 * preset("paper-slow").dt
