@@ -346,3 +346,17 @@ def test_segment_contact_at_the_papers_dt_is_refused():
     with pytest.raises(ValueError, match="dt"):
         Simulator.from_preset("paper-slow", ic="8_worms", fidelity=Fidelity(contact_model="segment"))
     Simulator.from_preset("paper-slow", ic="8_worms", fidelity="accurate")   # dt / 2 is fine
+
+
+def test_initial_condition_from_a_generator_uses_the_seed():
+    from wormenv.sim.initial import random_worms
+
+    def gen(worm, rng):
+        return random_worms(6, 30.0, worm, rng)
+
+    a = Simulator.from_preset("paper-slow", ic=gen, seed=3)
+    b = Simulator.from_preset("paper-slow", ic=gen, seed=3)
+    c = Simulator.from_preset("paper-slow", ic=gen, seed=4)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    assert not np.array_equal(a.positions, c.positions)
+    assert a.n_worms == 6 and a.scene.dish_radius == 30.0

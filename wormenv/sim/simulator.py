@@ -68,8 +68,12 @@ def _optional(module: str):
 
 
 def _load_ic(ic, params: Params, rng):
-    """(positions, dish_radius, name) from an InitialCondition, a name, a path or an array."""
+    """(positions, dish_radius, name) from an InitialCondition, a name, a path, an array or a
+    generator: a callable ``ic(worm_params, rng)`` returning one of those (drawn from the
+    simulator's own Generator, so the seed fixes the start too)."""
     initial = _optional("wormenv.sim.initial")
+    if callable(ic) and not isinstance(ic, (str, np.ndarray)):
+        ic = ic(params.worm, rng)
     if isinstance(ic, str):
         if initial is None:
             raise ValueError(f"ic={ic!r}: named initial conditions need wormenv.sim.initial")
