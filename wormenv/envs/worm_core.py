@@ -28,6 +28,7 @@ FIDELITIES = ("fast", "paper", "accurate")
 # default sim steps per control step: alpha dt_c = 0.05 at paper-slow, and >= 200 env steps/s
 DEFAULT_SUBSTEPS = 16
 TOPOLOGY_KEYS = ("total_contact_link", "tangled_fraction", "own_contact_link")
+TANGLED_IC = "21_worms_tangled_IC"
 FAR = 4.0   # where absent neighbours sit (units of L/4 = 10 mm): beyond any contact
 
 
@@ -157,6 +158,7 @@ class WormWorld:
         self.speed_scale = self.alpha * worm.length / 4.0
         self.low, self.high = observation_bounds(config)
         self.sim = None
+        self._tangled = None
         self._probe_ic()
 
     # ------------------------------------------------------------------ setup
@@ -189,6 +191,12 @@ class WormWorld:
             if ic not in initial.NAMED:
                 raise ValueError(f"ic must be one of {initial.NAMED}, an InitialCondition or an "
                                  f"(N, n, 3) array, got {ic!r}")
+            if ic == TANGLED_IC:
+                # the reference tangle (or, without ../shared, a blob that takes ~30 s to
+                # simulate) is made once per env; episodes differ by the simulator's seed
+                if self._tangled is None:
+                    self._tangled = initial.named_initial_condition(ic, worm)
+                return self._tangled
             return initial.named_initial_condition(ic, worm, rng=rng)
         return ic
 
