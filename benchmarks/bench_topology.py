@@ -37,7 +37,7 @@ def worm_pair(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 
 
 def straight_start(n_worms: int = 100, columns: int = 4, spacing: float = 10.0 / 3.0):
-    """The layout of the 100-worm initial condition: straight worms in columns, heads alternating."""
+    """The 100-worm initial condition's layout: straight worms in columns, heads alternating."""
     p = WormParams()
     s = np.linspace(0.0, p.length, p.n_vertices)
     per_column = n_worms // columns
@@ -71,16 +71,21 @@ def dense_tangle(n_worms: int = 30, ball_radius: float = 9.0, seed: int = 0) -> 
     return worms
 
 
-def best_time(fn, *args, calls: int, rounds: int = 7) -> float:
-    """Best over ``rounds`` of the mean wall time of ``calls`` calls, in seconds."""
+def best_time(fn, *args, calls: int, rounds: int = 7) -> tuple[float, float]:
+    """Best over ``rounds`` of the mean wall and CPU (process) time of ``calls`` calls, in s.
+
+    On a shared machine the CPU time is the better estimate of what the code costs: it leaves
+    out the time the process waited for a core.
+    """
     fn(*args)
-    best = np.inf
+    wall = cpu = np.inf
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(calls):
             fn(*args)
-        best = min(best, (time.perf_counter() - t0) / calls)
-    return best
+        wall = min(wall, (time.perf_counter() - t0) / calls)
+        cpu = min(cpu, (time.process_time() - c0) / calls)
+    return wall, cpu
 
 
 def peer_rows(a, b, calls):
@@ -88,8 +93,8 @@ def peer_rows(a, b, calls):
     rows = []
     try:
         import topoly
-        value = topoly.gln(a.tolist(), b.tolist())
-        t = best_time(topoly.gln, a.tolist(), b.tolist(), calls=max(calls // 20, 5), rounds=3)
+        value = topoly.gln(a.tolist(), b.tolist(), precision_output=12)
+        t = best_time(topoly.gln, a.tolist(), b.tolist(), calls=max(calls // 200, 5), rounds=3)
         rows.append(("topoly.gln (open curves)", t, f"Lk = {value:.12f}"))
     except Exception as exc:                                # not installed, or API changed
         rows.append(("topoly.gln", None, f"unavailable: {type(exc).__name__}"))
@@ -118,37 +123,47 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     n = int(20000 * scale) or 100
     t_kernel = best_time(_link_pair, a, b, calls=n)
-    rows.append(("Lk, two 41-edge worms (kernel)", t_kernel, f"Lk = {_link_pair(a, b):.12f}; target <= 10 us"))
-    rows.append(("Lk, two 41-edge worms (linking_number)", best_time(linking_number, a, b, calls=n), "with input checks"))
-    rows.append(("writhe, one 41-edge worm (kernel)", best_time(_writhe_one, a, calls=n), f"Wr = {writhe(a):.6f}"))
+    rows.append(("Lk, two 41-edge worms (kernel)", t_kernel,
+                 f"Lk = {_link_pair(a, b):.12f}; target <= 10 us"))
+    rows.append(("Lk, two 41-edge worms (linking_number)",
+                 best_time(linking_number, a, b, calls=n),
+                 "with the input checks"))
+    rows.append(("writhe, one 41-edge worm (kernel)", best_time(_writhe_one, a, calls=n),
+                 f"Wr = {writhe(a):.6f}"))
 
-    scenes = {"100 straight worms (synthetic IC)": straight_start(),
-              "dense 30-worm tangle (synthetic, ball r = 9 mm)": dense_tangle()}
+    scenes = {"100 straight worms (synthetic)": straight_start(),
+              "dense 30 worms (synthetic, ball 9 mm)": dense_tangle()}
     if REFERENCE.is_dir():
         from wormenv.io import read_centrelines
         ic = REFERENCE / "initial_conditions"
-        scenes["100_worms.mat initial condition"] = read_centrelines(ic / "100_worms.mat").positions[0]
-        scenes["21_worms_tangled_IC.mat"] = read_centrelines(ic / "21_worms_tangled_IC.mat").positions[0]
+        scenes["100_worms.mat"] = read_centrelines(ic / "100_worms.mat").positions[0]
+        scenes["21_worms_tangled_IC.mat"] = read_centrelines(
+            ic / "21_worms_tangled_IC.mat").positions[0]
     m = int(400 * scale) or 20
     for name, worms in scenes.items():
         s = tangle_stats(worms)
         t = best_time(tangle_stats, worms, calls=m)
-        rows.append((f"tangle_stats, {name}", t,
+        rows.append((f"tangle_stats: {name}", t,
                      f"T_c = {s.total_contact_link:.3f}, {len(s.touching)} touching pairs; "
                      f"target <= 5 ms"))
         if name.startswith("dense"):
             t_full = best_time(lambda w: tangle_stats(w).absolute_link_per_worm, worms,
                                calls=max(m // 10, 5))
-            rows.append(("  + T_L (every pair's Lk, lazy)", t_full, f"T_L = {s.absolute_link_per_worm:.3f}"))
+            rows.append(("  + T_L (every pair's Lk, lazy)", t_full,
+                         f"T_L = {s.absolute_link_per_worm:.3f}"))
     rows += peer_rows(a, b, n)
 
     print(f"# wormenv.topology benchmark  {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC  "
           f"{platform.processor() or platform.machine()}  {os.cpu_count()} CPUs  "
           f"load {os.getloadavg()[0]:.2f}")
-    print(f"{'what':58s} {'time':>12s}  notes")
+    print(f"{'what':52s} {'wall':>10s} {'cpu':>10s}  notes")
+
+    def shown(t):
+        return f"{t * 1e6:7.2f} us" if t < 1e-3 else f"{t * 1e3:7.3f} ms"
+
     for name, t, note in rows:
-        shown = "-" if t is None else (f"{t * 1e6:9.2f} us" if t < 1e-3 else f"{t * 1e3:9.3f} ms")
-        print(f"{name:58s} {shown:>12s}  {note}")
+        times = f"{'-':>10s} {'-':>10s}" if t is None else f"{shown(t[0]):>10s} {shown(t[1]):>10s}"
+        print(f"{name:52s} {times}  {note}")
     return 0
 
 

@@ -103,7 +103,7 @@ def test_malformed_curves_raise_value_error_naming_the_argument(bad, match):
     good = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
     with pytest.raises(ValueError, match=match):
         linking_number(bad, good)
-    with pytest.raises(ValueError, match=match.replace("a ", "b ", 1) if match.startswith("a") else match):
+    with pytest.raises(ValueError, match="b" + match[1:] if match.startswith("a") else match):
         linking_number(good, bad)
     with pytest.raises(ValueError, match=match):
         writhe(bad)

@@ -58,11 +58,14 @@ def _tangle(args) -> int:
     if args.frame is not None or data.n_frames == 1:
         k = _select_frame(data.n_frames, 0 if args.frame is None else args.frame)
         stats = tangle_stats(positions[k], radius)
-        print(f"{data.source}  frame {k} of {data.n_frames}  N = {stats.n_worms}  r = {radius:g} mm")
+        print(f"{data.source}  frame {k} of {data.n_frames}  N = {stats.n_worms}  "
+              f"r = {radius:g} mm")
         rows = stats.as_dict(full=True)
-        rows["tangle_spacing_l0"] = tangle_spacing(positions[k]) if stats.n_worms > 1 else float("nan")
+        if stats.n_worms > 1:
+            rows["tangle_spacing_l0"] = tangle_spacing(positions[k])
         for key, value in rows.items():
-            print(f"  {key:26s} {value:.6g}" if isinstance(value, float) else f"  {key:26s} {value}")
+            shown = f"{value:.6g}" if isinstance(value, float) else f"{value}"
+            print(f"  {key:26s} {shown}")
         sizes = [len(c) for c in stats.clusters if len(c) > 1]
         print(f"  {'clusters (size > 1)':26s} {sizes}")
         return 0

@@ -125,7 +125,7 @@ def _boxes(flat, offsets):
 
 @njit(cache=True)
 def _box_gap_sq(p, i, q, j):
-    """Squared distance between the boxes p[i] and q[j] (rows lo xyz, hi xyz); 0 if they overlap."""
+    """Squared distance between boxes p[i] and q[j] (rows: lo xyz, hi xyz); 0 if they overlap."""
     g = 0.0
     for d in range(3):
         gap = max(p[i, d] - q[j, d + 3], q[j, d] - p[i, d + 3], 0.0)

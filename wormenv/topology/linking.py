@@ -297,12 +297,19 @@ def linking_number(a, b) -> float:
     Exact for polylines (a sum of segment-pair solid angles); symmetric in a and b. For closed
     curves pass each with its first point repeated at the end: the result is then an integer.
 
+    Accuracy: rounding errors stay near 1e-16 per segment pair unless a segment of length L
+    passes within d << L of a vertex of the other curve, where they grow like 1e-16 (L/d)^2
+    (1e-11 at L/d = 1000): the two triangles of such a pair span nearly antipodal directions.
+
     >>> import numpy as np
-    >>> t = np.linspace(0, 2 * np.pi, 65)
-    >>> ring = np.c_[np.cos(t), np.sin(t), 0 * t]
-    >>> axis = np.array([[0.0, 0.0, -1e6], [0.0, 0.0, 1e6]])
-    >>> round(linking_number(axis, ring), 6)
-    1.0
+    >>> t = np.linspace(0, 2 * np.pi, 41)
+    >>> ring = np.c_[np.cos(t), np.sin(t), 0 * t]               # counterclockwise about +z
+    >>> axis = np.array([[0.0, 0.0, -3.0], [0.0, 0.0, 3.0]])    # along +z, through the ring
+    >>> round(linking_number(axis, ring), 4)    # open curves; for a circle 3 / sqrt(10) = 0.9487
+    0.9489
+    >>> hopf = np.c_[1 + np.cos(t), 0 * t, np.sin(t)]
+    >>> round(linking_number(ring, hopf), 12)
+    -1.0
     """
     a = as_curve("a", a)
     b = as_curve("b", b)

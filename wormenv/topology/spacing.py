@@ -55,7 +55,8 @@ def _nearest_other(flat, offsets, vertex_of_curve):
                 s0 = offsets[j] + (c - chunk_start[j]) * _CHUNK
                 s1 = min(s0 + _CHUNK, offsets[j + 1] - 1)
                 for s in range(s0, s1):
-                    best = min(best, _point_segment_distance_sq(flat[v, 0], flat[v, 1], flat[v, 2], flat, s))
+                    best = min(best, _point_segment_distance_sq(flat[v, 0], flat[v, 1],
+                                                                flat[v, 2], flat, s))
         out[i] = np.sqrt(best)
     return out
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from functools import cached_property
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from wormenv._validate import check_positive
@@ -25,9 +25,25 @@ ADJACENCY_THRESHOLD = 0.5
 TANGLED_CLUSTER_SIZE = 3
 
 
+_DEFAULT_RADIUS = WormParams().link_contact_radius
+
+
 def default_radius() -> float:
     """Tube radius r for worms: h_eff = 1.25 h of the link-link contact (0.625 mm)."""
-    return WormParams().link_contact_radius
+    return _DEFAULT_RADIUS
+
+
+def tangle_graph_components(n: int, edges: np.ndarray) -> np.ndarray:
+    """Component label of each of n nodes of the undirected graph with the (E, 2) ``edges``."""
+    if len(edges) == 0:
+        return np.arange(n)
+    rows = edges[:, 0]
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    order = np.argsort(rows, kind="stable")
+    graph = csr_matrix((np.ones(len(edges)), edges[order, 1].astype(np.int32), indptr),
+                       shape=(n, n))
+    return connected_components(graph, directed=False)[1]
 
 
 class TangleStats:
@@ -35,8 +51,10 @@ class TangleStats:
 
     Eager: ``contact_link`` (C, eq. 2), ``adjacency`` (A), ``total_contact_link`` (T_c,
     eq. 3), ``mean_degree`` (<d>, eq. 4), ``tangled_fraction`` (T_f, eq. 19 with its 1/N),
-    ``clusters`` (the tangle graph's connected components, largest first) and ``labels``.
-    Lazy: ``linking`` (every Lk, writhe on the diagonal), ``absolute_link_per_worm`` (T_L),
+    ``labels`` (component of each worm in the tangle graph), ``touching`` (the (P, 2) pairs
+    whose tubes touch) and ``touching_links`` (their Lk).
+    Lazy: ``clusters`` (the components, largest first), ``linking`` (every Lk, writhe on the
+    diagonal), ``absolute_link_per_worm`` (T_L),
     ``writhe`` (per curve), ``writhe_per_worm`` (T_sW) and ``absolute_writhe_per_worm`` (T_W).
     """
 
@@ -53,12 +71,18 @@ class TangleStats:
         self.total_contact_link = float(self.contact_link.sum() / n)
         self.mean_degree = float(self.adjacency.sum() / n)
         edges = self.touching[np.abs(self.touching_links) >= ADJACENCY_THRESHOLD]
-        graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
-        n_components, self.labels = connected_components(graph, directed=False)
-        sizes = np.bincount(self.labels, minlength=n_components)
-        order = np.argsort(-sizes, kind="stable")
-        self.clusters = [np.flatnonzero(self.labels == c) for c in order]
-        self.tangled_fraction = float(sizes[sizes >= TANGLED_CLUSTER_SIZE].sum() / n)
+        self.labels = tangle_graph_components(n, edges)
+        self._sizes = np.bincount(self.labels)
+        self.tangled_fraction = float(
+            self._sizes[self._sizes >= TANGLED_CLUSTER_SIZE].sum() / n)
+
+    @cached_property
+    def clusters(self) -> list[np.ndarray]:
+        """The tangle graph's connected components (worm indices), largest first."""
+        by_label = np.argsort(self.labels, kind="stable")
+        groups = np.split(by_label, np.cumsum(self._sizes)[:-1])
+        order = np.argsort(-self._sizes, kind="stable")
+        return [groups[c] for c in order]
 
     @cached_property
     def linking(self) -> np.ndarray:
@@ -102,7 +126,8 @@ class TangleStats:
 
     @property
     def largest_cluster(self) -> int:
-        return int(len(self.clusters[0]))
+        """Size of the largest connected component of the tangle graph."""
+        return int(self._sizes.max())
 
     def as_dict(self, *, full: bool = False) -> dict:
         """The scalar measures (with ``full`` also T_L, T_sW, T_W, which cost every pair's Lk)."""
@@ -117,7 +142,8 @@ class TangleStats:
         return out
 
     def __repr__(self) -> str:
-        return (f"TangleStats(N={self.n_worms}, r={self.radius:g}, T_c={self.total_contact_link:.4g}, "
+        return (f"TangleStats(N={self.n_worms}, r={self.radius:g}, "
+                f"T_c={self.total_contact_link:.4g}, "
                 f"<d>={self.mean_degree:.4g}, T_f={self.tangled_fraction:.4g}, "
                 f"largest cluster={self.largest_cluster})")
 
@@ -127,7 +153,9 @@ def tangle_stats(curves, r: float | None = None) -> TangleStats:
     radius r (default: ``default_radius()``, 1.25 h = 0.625 mm for worms).
 
     >>> import numpy as np
-    >>> worms = np.zeros((3, 42, 3)); worms[:, :, 0] = np.arange(42); worms[:, :, 1] = [[0], [3], [6]]
+    >>> worms = np.zeros((3, 42, 3))
+    >>> worms[:, :, 0] = np.arange(42)
+    >>> worms[:, :, 1] = [[0], [3], [6]]
     >>> tangle_stats(worms).total_contact_link
     0.0
     """
