@@ -198,3 +198,17 @@ def test_record_video(tmp_path):
         *_, truncated, _ = env.step(env.action_space.sample())
     env.close()
     assert list((tmp_path / "videos").glob("*.mp4"))
+
+
+@pytest.mark.parametrize("env_id, kwargs", [("WormTangle-v0", SMALL), ("MeanFieldTangle-v0", {})])
+def test_human_render_mode_runs_headless(env_id, kwargs):
+    import matplotlib
+
+    matplotlib.use("Agg")                     # no display here: the window is drawn off-screen
+    env = gym.make(env_id, render_mode="human", width=32, height=32, **kwargs)
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    assert env.render() is None
+    assert env.unwrapped._figure is not None
+    env.close()
+    assert env.unwrapped._figure is None
