@@ -27,7 +27,6 @@ SUCCESS_MODES = ("agent", "all")
 FIDELITIES = ("fast", "paper", "accurate")
 # default sim steps per control step: alpha dt_c = 0.05 at paper-slow, and >= 200 env steps/s
 DEFAULT_SUBSTEPS = 16
-TOPOLOGY_KEYS = ("total_contact_link", "tangled_fraction", "own_contact_link")
 TANGLED_IC = "21_worms_tangled_IC"
 FAR = 4.0   # where absent neighbours sit (units of L/4 = 10 mm): beyond any contact
 
@@ -120,13 +119,11 @@ def observation_bounds(config: WormEnvConfig):
     return low, high
 
 
-
 class WormWorld:
     """One episode's simulator and the per-worm observations, topology and reward terms."""
 
-    def __init__(self, config: WormEnvConfig, controlled):
+    def __init__(self, config: WormEnvConfig):
         self.config = config
-        self.controlled = controlled            # "agent" (one worm) or "all"
         changes = dict(config.param_changes)
         if config.gamma is not None:
             changes["drive__gamma"] = config.gamma

@@ -121,7 +121,7 @@ class WormTangleEnv(gym.Env):
         if unknown:
             raise ValueError(f"unknown argument(s) {unknown}; allowed: {sorted(fields)}")
         self.config = WormEnvConfig(**{**self._defaults, **kwargs})
-        self.world = WormWorld(self.config, "agent")
+        self.world = WormWorld(self.config)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         n = observation_size(self.config)
         self.observation_space = spaces.Box(self.world.low.astype(np.float32),

@@ -58,7 +58,7 @@ class WormTangleParallelEnv(ParallelEnv):
         if unknown:
             raise ValueError(f"unknown argument(s) {unknown}; allowed: {sorted(fields)}")
         self.config = WormEnvConfig(**kwargs)
-        self.world = WormWorld(self.config, "all")
+        self.world = WormWorld(self.config)
         self.max_cycles = (self.world.max_steps if max_cycles is None
                            else check_int("max_cycles", max_cycles, 1, 10 ** 8))
         self.possible_agents = [f"worm_{i}" for i in range(self.world.n_worms)]
