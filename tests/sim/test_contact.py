@@ -74,15 +74,16 @@ def crumpled_pile(seed, n_worms=4, n_vertices=10, spacing=1.2):
                         bend=0.9, stretch=0.1, spacing=spacing)
 
 
-def contact_energy(kernel, pairs, h_eff):
+def contact_energy(kernel, pairs, h_eff, *rest_length):
     def energy(x):
-        return kernel(x, pairs, K, h_eff, P0, np.zeros_like(x))
+        return kernel(x, pairs, K, h_eff, P0, np.zeros_like(x), *rest_length)
     return energy
 
 
 @pytest.mark.parametrize("seed", range(3))
 @pytest.mark.parametrize("model", ["segment", "vertex"])
-def test_contact_force_is_minus_energy_gradient(seed, model):
+@pytest.mark.parametrize("rest_length", [0.0, P.edge_length])
+def test_contact_force_is_minus_energy_gradient(seed, model, rest_length):
     x = crumpled_pile(seed, n_worms=5 if model == "segment" else 6,
                       spacing=0.6 if model == "segment" else 0.4)
     if model == "segment":
@@ -92,9 +93,9 @@ def test_contact_force_is_minus_energy_gradient(seed, model):
         kernel, h_eff = vertex_contact, P.vertex_contact_radius
         pairs = vertex_pairs(x, 2 * h_eff, 0.0)
     forces = np.zeros_like(x)
-    energy = kernel(x, pairs, K, h_eff, P0, forces)
+    energy = kernel(x, pairs, K, h_eff, P0, forces, rest_length)
     assert energy > 0 and len(pairs) > 5
-    grad = fd_gradient(contact_energy(kernel, pairs, h_eff), x, step=1e-7)
+    grad = fd_gradient(contact_energy(kernel, pairs, h_eff, rest_length), x, step=1e-7)
     np.testing.assert_allclose(forces, -grad, atol=2e-5 * np.abs(grad).max(), rtol=0)
     # internal forces: no net force on the whole system
     np.testing.assert_allclose(forces.sum(axis=(0, 1)), 0.0, atol=1e-9 * np.abs(forces).max())
@@ -245,3 +246,31 @@ def test_periodic_kernels_see_worms_through_the_faces():
         assert e_open > 0
         assert e_periodic == pytest.approx(e_open, rel=1e-9)
         np.testing.assert_allclose(f_periodic, f_open, rtol=0, atol=1e-7 * np.abs(f_open).max())
+
+
+@pytest.mark.parametrize("model", ["paper", "segment"])
+def test_link_pushed_onto_a_crossing_link(model):
+    """A link pushed down onto another at right angles (overdamped, no stretching stiffness):
+    the paper model lets it through, the segment model (rest-length weight) holds it at the
+    overlap where contact balances the push."""
+    h_eff = P.link_contact_radius
+    x = crossing_links(2.0, math.pi / 2)
+    pairs = np.array([[0, 0, 1, 0]], dtype=np.int64)
+    push = 500.0                                 # uN on each vertex of the upper link
+    drag, dt = 1.0, 1e-5            # uN s/mm; dt 1/5 of the contact's overdamped bound
+    for _ in range(2_000):
+        f = np.zeros_like(x)
+        if model == "paper":
+            paper_link_contact(x, pairs, K, h_eff, P0, f)
+        else:
+            segment_link_contact(x, pairs, K, h_eff, P0, f, P.edge_length)
+        f[1, :, 2] -= push
+        x[1] += dt * f[1] / drag                 # the lower link is held fixed
+    gap = x[1, :, 2].mean() - x[0, :, 2].mean()
+    if model == "paper":
+        assert gap < -1.0                        # went straight through
+    else:
+        p = 1 - gap / (2 * h_eff)
+        assert 0 < gap < 2 * h_eff
+        assert P.edge_length ** 2 * contact_force_magnitude(p, K, P0) == \
+            pytest.approx(2 * push, rel=1e-3)

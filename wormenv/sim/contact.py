@@ -19,11 +19,13 @@ Three models:
   end vertex. Two links crossing at right angles have w = 0 and do not repel: worms can pass
   through one another. The force is the gradient of the energy at fixed w only.
 * :func:`segment_link_contact`: d is the distance of the closest points of the two segments,
-  w = |e_i| |e_j|, the force is split over the end vertices by the closest-point parameters and
-  includes the gradient of w, so it is the exact gradient of the energy and repels at any angle.
-* :func:`vertex_contact`: d is the vertex distance, w = |c_a| |c_b| with c the vertex's chord
-  (the mean of its two edges, the one edge at a worm end); exact gradient as well. The authors
-  weight by |c_a . c_b|; the magnitudes keep the energy exact and the repulsion angle-free.
+  w = l0^2 (pass ``rest_length``; recommended) or |e_i| |e_j|, the force is split over the end
+  vertices by the closest-point parameters (and includes the gradient of w when w depends on
+  x), so it is the exact gradient of the energy and repels at any angle.
+* :func:`vertex_contact`: d is the vertex distance, w = l0^2 or |c_a| |c_b| with c the vertex's
+  chord (the mean of its two edges, the one edge at a worm end); exact gradient as well. The
+  authors weight by |c_a . c_b|; an angle-free weight keeps the energy exact and the repulsion
+  independent of how the worms cross.
 
 h_eff is 1.25 h for links and 0.75 h for vertices (``WormParams.link_contact_radius``,
 ``vertex_contact_radius``).
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from wormenv.sim.grid import _open_box, _wrap
@@ -189,9 +192,10 @@ def _arc_gap(x, w, i, j):
 
 
 @njit(cache=True)
-def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box):
+def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
     """The body of :func:`segment_link_contact`; ``box`` as in ``grid.link_pairs_periodic``."""
     two_h = 2.0 * h_eff
+    fixed_weight = rest_length > 0.0
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
@@ -234,7 +238,8 @@ def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box):
         if p <= 0.0:
             continue
         v = contact_energy_density(p, K, p0)
-        energy += two_h * li * lj * v
+        w = rest_length * rest_length if fixed_weight else li * lj
+        energy += two_h * w * v
         if d > _TINY:
             n0 = r0 / d
             n1 = r1 / d
@@ -249,7 +254,7 @@ def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box):
                 n0 /= nn
                 n1 /= nn
                 n2 /= nn
-        fn = li * lj * contact_force_magnitude(p, K, p0)
+        fn = w * contact_force_magnitude(p, K, p0)
         fa = (1.0 - s) * fn
         fb = s * fn
         forces[wa, i, 0] += fa * n0
@@ -266,6 +271,8 @@ def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box):
         forces[wb, j + 1, 0] -= fb * n0
         forces[wb, j + 1, 1] -= fb * n1
         forces[wb, j + 1, 2] -= fb * n2
+        if fixed_weight:
+            continue
         # d/dx of the weight |e_i| |e_j|: overlapping links would gain by shortening
         if li > _TINY:
             _add_length_gradient(forces, wa, i, i + 1, two_h * v * lj, d10, d11, d12, li)
@@ -275,26 +282,31 @@ def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box):
 
 
 @njit(cache=True)
-def segment_link_contact(x, pairs, K, h_eff, p0, forces):
+def segment_link_contact(x, pairs, K, h_eff, p0, forces, rest_length=0.0):
     """Link-link contact between the closest points of the two segments (sec. 2.2.1).
 
-    Energy E = 2 h_eff |e_i| |e_j| V(p) per pair with p = 1 - d / (2 h_eff), d the segment
-    distance. Forces are exactly -grad E: the normal part |e_i| |e_j| dV/dp, shared by the end
-    vertices as (1 - s, s) and (1 - t, t), plus the gradient of the weight along the two edges.
+    Energy E = 2 h_eff w V(p) per pair with p = 1 - d / (2 h_eff), d the segment distance, and
+    the weight w = l0^2 when ``rest_length`` l0 is given (recommended), else w = |e_i| |e_j|.
+    Forces are exactly -grad E: the normal part w dV/dp, shared by the end vertices as
+    (1 - s, s) and (1 - t, t), plus, for w = |e_i| |e_j|, the gradient of the weight, a pull
+    2 h_eff V |e_j| along edge i (and likewise along j). That pull rewards links for shrinking
+    under deep overlap (at p = 0.2 it exceeds EA): with nothing else holding a link's length it
+    can collapse and slip through, which the rest-length weight rules out.
 
     Two links of one worm whose near ends are at most 2 h_eff apart along the worm (the summed
     length of the edges between them) are skipped, the supplement's |sigma - s| > 2 h_eff: with
     edges of 2h, links i and i + 2 of a straight worm are only |e_{i+1}| < 2 h_eff apart at their
     near ends and would otherwise push each other along the worm.
     """
-    return _segment_link_contact(x, pairs, K, h_eff, p0, forces, _open_box())
+    return _segment_link_contact(x, pairs, K, h_eff, p0, forces, _open_box(),
+                                 np.float64(rest_length))
 
 
 @njit(cache=True)
-def segment_link_contact_periodic(x, pairs, K, h_eff, p0, forces, box):
+def segment_link_contact_periodic(x, pairs, K, h_eff, p0, forces, box, rest_length=0.0):
     """:func:`segment_link_contact` with minimum-image distances in the periodic ``box`` (mm; a side
     <= 0 leaves that axis open), for pairs from ``grid.*_pairs_periodic``."""
-    return _segment_link_contact(x, pairs, K, h_eff, p0, forces, box)
+    return _segment_link_contact(x, pairs, K, h_eff, p0, forces, box, np.float64(rest_length))
 
 
 @njit(cache=True)
@@ -308,10 +320,11 @@ def _chord_ends(k, n_vertices):
 
 
 @njit(cache=True)
-def _vertex_contact(x, pairs, K, h_eff, p0, forces, box):
+def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
     """The body of :func:`vertex_contact`; ``box`` as in ``grid.link_pairs_periodic``."""
     n_vertices = x.shape[1]
     two_h = 2.0 * h_eff
+    fixed_weight = rest_length > 0.0
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, a, wb, b = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
@@ -321,6 +334,18 @@ def _vertex_contact(x, pairs, K, h_eff, p0, forces, box):
         d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         p = 1.0 - d / two_h
         if p <= 0.0:
+            continue
+        if fixed_weight:
+            w = rest_length * rest_length
+            energy += two_h * w * contact_energy_density(p, K, p0)
+            if d > _TINY:
+                scale = w * contact_force_magnitude(p, K, p0) / d
+                forces[wa, a, 0] += scale * r0
+                forces[wa, a, 1] += scale * r1
+                forces[wa, a, 2] += scale * r2
+                forces[wb, b, 0] -= scale * r0
+                forces[wb, b, 1] -= scale * r1
+                forces[wb, b, 2] -= scale * r2
             continue
         lo_a, hi_a, fac_a = _chord_ends(a, n_vertices)
         lo_b, hi_b, fac_b = _chord_ends(b, n_vertices)
@@ -354,17 +379,19 @@ def _vertex_contact(x, pairs, K, h_eff, p0, forces, box):
 
 
 @njit(cache=True)
-def vertex_contact(x, pairs, K, h_eff, p0, forces):
+def vertex_contact(x, pairs, K, h_eff, p0, forces, rest_length=0.0):
     """Vertex-vertex contact (sec. 2.2.1; h_eff = 0.75 h in the fast runs).
 
-    Energy E = 2 h_eff |c_a| |c_b| V(p) per pair, p = 1 - |x_a - x_b| / (2 h_eff), with c the
-    chord of each vertex (mean of its edges; the end edge at a worm end); forces are -grad E.
+    Energy E = 2 h_eff w V(p) per pair, p = 1 - |x_a - x_b| / (2 h_eff), with w = l0^2 when
+    ``rest_length`` l0 is given (recommended), else w = |c_a| |c_b| from the chord c of each
+    vertex (mean of its edges; the end edge at a worm end); forces are -grad E (for the chord
+    weight, including its pull on the neighbouring vertices; see :func:`segment_link_contact`).
     """
-    return _vertex_contact(x, pairs, K, h_eff, p0, forces, _open_box())
+    return _vertex_contact(x, pairs, K, h_eff, p0, forces, _open_box(), np.float64(rest_length))
 
 
 @njit(cache=True)
-def vertex_contact_periodic(x, pairs, K, h_eff, p0, forces, box):
+def vertex_contact_periodic(x, pairs, K, h_eff, p0, forces, box, rest_length=0.0):
     """:func:`vertex_contact` with minimum-image distances in the periodic ``box`` (mm; a side
     <= 0 leaves that axis open), for pairs from ``grid.*_pairs_periodic``."""
-    return _vertex_contact(x, pairs, K, h_eff, p0, forces, box)
+    return _vertex_contact(x, pairs, K, h_eff, p0, forces, box, np.float64(rest_length))
