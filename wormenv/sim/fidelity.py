@@ -38,6 +38,11 @@ class Fidelity:
     - ``implicit-lagged``: friction from the previous velocity (explicit), the per-worm
       tridiagonal part implicit: one direct solve.
 
+    ``substeps``: a step that fails (a vertex would jump more than the guard allows, or a
+    velocity is not finite; typically a head driven deep into a stiff contact) is tried again
+    from the same state as ``substeps`` steps of dt / substeps before `SimulationUnstable` is
+    raised; 1 turns the retry off. ``Simulator.substepped`` counts the steps that needed it.
+
     ``noise_distribution``: the per-step force-noise impulses are ``gaussian`` or ``uniform``
     with the same mean and variance. Both give the white noise of eq. 6a in the limit of small
     dt (an Euler scheme keeps its weak order with any increments of matching first moments,
@@ -56,6 +61,7 @@ class Fidelity:
     sweeps: int = 2
     max_iter: int = 200
     noise_distribution: str = "gaussian"
+    substeps: int = 8
     name: str = "custom"
 
     def __post_init__(self):
@@ -78,6 +84,7 @@ class Fidelity:
         check_range("solver_tol", self.solver_tol, 1e-15, 1e-2)
         check_int("sweeps", self.sweeps, lo=1, hi=1000)
         check_int("max_iter", self.max_iter, lo=1, hi=100_000)
+        check_int("substeps", self.substeps, lo=1, hi=1000)
 
     def replace(self, **changes) -> "Fidelity":
         return replace(self, **changes)

@@ -39,7 +39,7 @@ from wormenv.sim.fidelity import Fidelity, as_fidelity
 
 # A vertex moving further than this fraction of the worm radius in one step is a blow-up: at the
 # paper's speeds a head moves about 0.08 h per step.
-MAX_STEP_FRACTION = 0.5
+MAX_STEP_FRACTION = 0.3
 # Soft walls: stiffness in units of the stretching spring EA / l0 of one link.
 WALL_STIFFNESS_FACTOR = 2.0
 # Verlet skin of the contact pair lists, in worm radii.
@@ -185,6 +185,11 @@ class Simulator:
                              "pair search, which wormenv.sim.grid does not offer yet; use "
                              "Fidelity(contact_model='none') or scene 'free'")
         self.dissipation = it.Dissipation(worm, self.n_vertices, self.rest_length, self.dt)
+        # the retry of a failed step in substeps (see _run_block)
+        self.sub_dissipation = it.Dissipation(worm, self.n_vertices, self.rest_length,
+                                              self.dt / f.substeps)
+        self._sub_friction_scale = 0.5 * (self.dt / f.substeps) * worm.friction * worm.area
+        self.substepped = 0
         self.solver = it.VelocitySolver(self.dissipation, self.n_worms, self.n_vertices,
                                         f.integrator, f.solver_tol, f.sweeps, f.max_iter,
                                         worm.friction * worm.area)
@@ -379,6 +384,7 @@ class Simulator:
     def _run(self, n_steps: int):
         """Up to ``n_steps`` steps in one compiled call; returns (steps done, status)."""
         p, worm, d, dr = self.params, self.params.worm, self.dissipation, self.drive
+        ds = self.sub_dissipation
         s = self.scene
         wall_mode = 0 if s.kind != "dish" else (1 if self.soft_walls else 2)
         out = _run_block(
@@ -400,11 +406,13 @@ class Simulator:
             self.fidelity.max_iter, self.fidelity.sweeps, self.solver.scale,
             MAX_STEP_FRACTION * worm.radius,
             self.twist_on, tuple(self._tw_state), self._tw_scratch, self._tw_const,
-            self._n_twist_normals)
+            self._n_twist_normals, self.fidelity.substeps, ds.c_prime, ds.inv_denom, ds.diag,
+            ds.off, self._sub_friction_scale)
         (done, status, self._cursor, self._x, self._v, self._a, self._x_new,
          self._v_new, self._a_new, self._link_pairs, self._vertex_pairs,
-         self.solver.last_iterations, tw_state) = out
+         self.solver.last_iterations, tw_state, retried) = out
         self._tw_state = list(tw_state)
+        self.substepped += retried
         self._steps += done
         self._time = self._steps * self.dt
         return done, status
@@ -554,7 +562,7 @@ class Simulator:
         header = {"version": CHECKPOINT_VERSION, "params": self.params.to_dict(),
                   "fidelity": self.fidelity.to_dict(), "scene": self.scene.to_dict(),
                   "seed": self.seed, "ic": self.ic_name, "time": self._time,
-                  "steps": self._steps, "cursor": self._cursor,
+                  "steps": self._steps, "cursor": self._cursor, "substepped": self.substepped,
                   "rng": self.rng.bit_generator.state,
                   "bit_generator": type(self.rng.bit_generator).__name__}
         d = self.drive.state()
@@ -592,6 +600,7 @@ class Simulator:
         sim.drive.load_state({k[6:]: v for k, v in arrays.items() if k.startswith("drive_")})
         sim._normals, sim._uniforms = arrays["normals"], arrays["uniforms"]
         sim._cursor = int(header["cursor"])
+        sim.substepped = int(header.get("substepped", 0))
         sim._x_ref = np.ascontiguousarray(arrays["x_ref"])
         sim._tw_state = [np.ascontiguousarray(arrays[f"twist_{i}"]) for i in range(12)]
         sim._link_pairs = np.ascontiguousarray(arrays["link_pairs"], dtype=np.int64)
@@ -652,6 +661,96 @@ def _forces_at(x, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_verte
 
 
 @njit(cache=True)
+def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, ref_twist,
+             tw_theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
+             link_pairs, vertex_pairs, x_ref, row, xi_head, forces, energies, torques,
+             tw_scratch, tw_const, dt, c_prime, inv_denom, diag0, off, friction_scale,
+             mass, rhs, work, pdiag, scratch, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
+             link_model, vertex_on, skin, link_exclude, wall_mode, floor_on, dish_radius,
+             k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force,
+             head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on):
+    """One step of length ``dt`` from (x, v, a) into the buffers (xb, vb, ab), twist likewise.
+
+    Returns (status, link pairs, vertex pairs, rebuilt, CG iterations); the state arrays are
+    only read. Status 1: a vertex would move more than ``max_move``; 2: non-finite velocity.
+    """
+    n_worms, n = x.shape[0], x.shape[1]
+    new_link, new_vertex = link_pairs, vertex_pairs
+    # 1. positions
+    step_move = it.advance_positions(x, v, a, dt, xb)
+    if not step_move <= max_move:
+        return 1, new_link, new_vertex, False, 0
+    if wall_mode == 2:
+        if floor_on:
+            bd.project_floor(xb, h, 0.1)
+        bd.project_wall(xb, dish_radius)
+    # Verlet lists stay valid while no vertex is more than half the skin from where it was at
+    # the last rebuild (then no pair distance has shrunk by more than the skin)
+    rebuilt = _max_distance(xb, x_ref) > 0.5 * skin
+    if rebuilt:
+        if link_model != 0:
+            cutoff = 2.0 * h_link + skin
+            if link_model == 2:
+                cutoff += _longest_edge(xb)
+            new_link = gr.link_pairs(xb, cutoff, 0.0, link_exclude)
+        if vertex_on:
+            new_vertex = gr.vertex_pairs(xb, 2.0 * h_vertex + skin, 0.0, 1)
+    # 2. forces at the new positions
+    _forces_at(xb, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
+               link_model, vertex_on, new_link, new_vertex, wall_mode, floor_on,
+               dish_radius, k_wall)
+    if twist_on:
+        # frames carried to x' by parallel transport in time (into the buffers, so that a
+        # failed step leaves the old ones), then the twist energy at (x', theta')
+        tangent_b[:] = tangent
+        director_b[:] = director
+        ref_twist_b[:] = ref_twist
+        tw.advance_reference_frame(xb, tangent_b, director_b, ref_twist_b)
+        it.advance_angles(tw_theta, omega, alpha_w, dt, tw_theta_b)
+        torques[:] = 0.0
+        energies[6] = tw.twist_forces(xb, tw_theta_b, ref_twist_b, rest_length, tw_const[3],
+                                      forces, torques)
+        if tw_const[5] > 0.0:
+            twist_friction_torques(xb, v, new_link, h_link, tw_const[5], torques)
+        if n_twist > 0:
+            base_tw = n_force + 5 * n_worms
+            for w in range(n_worms):
+                for e in range(n - 1):
+                    torques[w, e] += tw_const[4] * row[base_tw + w * (n - 1) + e]
+    if n_force > 0:
+        it.add_force_noise(noise_amp, row[:n_force].reshape((n_worms, n, 3)), forces)
+    head_drive_forces(theta, Q, controlled, cmd_force, head_noise_amp, xi_head, forces)
+    # 3. the implicit velocity
+    it.velocity_rhs(mass, v, a, forces, dt, rhs)
+    if friction_on:
+        fa, fb, coef = friction_pairs(xb, new_link, h_link, rest_length)
+    else:
+        fa = np.zeros(0, dtype=np.int64)
+        fb = fa
+        coef = np.zeros(0)
+    iters = 0
+    if fa.shape[0] == 0:
+        it.tridiagonal_solve(c_prime, inv_denom, off, rhs, vb)
+    elif integrator == 2:
+        it.friction_apply(fa, fb, coef, -friction_scale, v, rhs)
+        it.tridiagonal_solve(c_prime, inv_denom, off, rhs, vb)
+    else:
+        it.warm_start(v, a, dt, vb)
+        fixed = integrator == 1
+        iters = it.pcg_solve(diag0, off, fa, fb, coef, friction_scale, rhs, vb, tol,
+                             sweeps if fixed else max_iter, fixed, work, pdiag, scratch)
+    if not it.finish_step(vb, v, a, dt, ab):
+        return 2, new_link, new_vertex, rebuilt, iters
+    if twist_on:
+        tw_diag, tw_off, tw_rhs = tw_scratch[1], tw_scratch[2], tw_scratch[3]
+        it.twist_velocity_solve(xb, omega, alpha_w, torques, tw_const[0], tw_const[1],
+                                tw_const[2], dt, omega_b, tw_diag, tw_off, tw_rhs)
+        if not it.finish_twist(omega_b, omega, alpha_w, dt, alpha_b):
+            return 2, new_link, new_vertex, rebuilt, iters
+    return 0, new_link, new_vertex, rebuilt, iters
+
+
+@njit(cache=True)
 def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                mass, c_prime, inv_denom, diag0, off, rhs, work, pdiag, scratch,
                dt, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
@@ -661,113 +760,100 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                theta, sign, Q, controlled, cmd_turn, cmd_force,
                alpha, rot_amp, flip_prob, q, ou_decay, ou_amp, head_noise_amp,
                friction_on, integrator, tol, max_iter, sweeps, friction_scale, max_move,
-               twist_on, tw_state, tw_scratch, tw_const, n_twist):
+               twist_on, tw_state, tw_scratch, tw_const, n_twist,
+               n_sub, sub_c_prime, sub_inv_denom, sub_diag0, sub_off, sub_friction_scale):
     """``n_steps`` steps of the scheme (see the module docstring), committed one by one.
 
     (x, v, a) is the state, (xb, vb, ab) the buffers of the next one; they are swapped at each
-    commit and returned. Status 0: all done; 1: a vertex would move more than ``max_move``;
-    2: a non-finite velocity. On a failure the returned state is the last good one.
+    commit and returned. A step that fails is tried again from the same state as ``n_sub``
+    substeps of dt / n_sub (the same random numbers: the noise is held over the step), which
+    carries a stiff collision through; status 0: all done; 1: a vertex would move more than
+    ``max_move`` even so; 2: a non-finite velocity. On a failure the returned state is the
+    last good one. Also returns how many steps needed the substeps.
     """
-    n_worms, n = x.shape[0], x.shape[1]
+    n_worms = x.shape[0]
     (tw_theta, omega, alpha_w, tw_theta_b, omega_b, alpha_b, tangent, director, ref_twist,
      tangent_b, director_b, ref_twist_b) = tw_state
-    torques, tw_diag, tw_off, tw_rhs = tw_scratch
-    tw_inertia, tw_drag, tw_visc, mu_j, tw_noise, zeta_tw_j = (
-        tw_const[0], tw_const[1], tw_const[2], tw_const[3], tw_const[4], tw_const[5])
+    torques = tw_scratch[0]
     xi_head = np.empty((n_worms, 3))
     iters = 0
     done = 0
     status = 0
+    retried = 0
+    dt_sub = dt / n_sub
     for _ in range(n_steps):
         row = normals[cursor]
-        # 1. positions
-        step_move = it.advance_positions(x, v, a, dt, xb)
-        if not step_move <= max_move:
-            status = 1
-            break
-        if wall_mode == 2:
-            if floor_on:
-                bd.project_floor(xb, h, 0.1)
-            bd.project_wall(xb, dish_radius)
-        new_link, new_vertex = link_pairs, vertex_pairs
-        # Verlet lists stay valid while no vertex is more than half the skin from where it was
-        # at the last rebuild (then no pair distance has shrunk by more than the skin)
-        rebuilt = _max_distance(xb, x_ref) > 0.5 * skin
-        if rebuilt:
-            if link_model != 0:
-                cutoff = 2.0 * h_link + skin
-                if link_model == 2:
-                    cutoff += _longest_edge(xb)
-                new_link = gr.link_pairs(xb, cutoff, 0.0, link_exclude)
-            if vertex_on:
-                new_vertex = gr.vertex_pairs(xb, 2.0 * h_vertex + skin, 0.0, 1)
-        # 2. forces at the new positions
-        _forces_at(xb, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
-                   link_model, vertex_on, new_link, new_vertex, wall_mode, floor_on,
-                   dish_radius, k_wall)
-        if twist_on:
-            # frames carried to x' by parallel transport in time (into the buffers, so that
-            # a failed step leaves the old ones), then the twist energy at (x', theta')
-            tangent_b[:] = tangent
-            director_b[:] = director
-            ref_twist_b[:] = ref_twist
-            tw.advance_reference_frame(xb, tangent_b, director_b, ref_twist_b)
-            it.advance_angles(tw_theta, omega, alpha_w, dt, tw_theta_b)
-            torques[:] = 0.0
-            energies[6] = tw.twist_forces(xb, tw_theta_b, ref_twist_b, rest_length, mu_j, forces,
-                                          torques)
-            if zeta_tw_j > 0.0:
-                twist_friction_torques(xb, v, new_link, h_link, zeta_tw_j, torques)
-            if n_twist > 0:
-                base_tw = n_force + 5 * n_worms
-                for w in range(n_worms):
-                    for e in range(n - 1):
-                        torques[w, e] += tw_noise * row[base_tw + w * (n - 1) + e]
-        if n_force > 0:
-            it.add_force_noise(noise_amp, row[:n_force].reshape((n_worms, n, 3)), forces)
         for w in range(n_worms):
             for c in range(3):
                 xi_head[w, c] = row[n_force + (1 + c) * n_worms + w]
-        head_drive_forces(theta, Q, controlled, cmd_force, head_noise_amp, xi_head, forces)
-        # 3. the implicit velocity
-        it.velocity_rhs(mass, v, a, forces, dt, rhs)
-        if friction_on:
-            fa, fb, coef = friction_pairs(xb, new_link, h_link, rest_length)
-        else:
-            fa = np.zeros(0, dtype=np.int64)
-            fb = fa
-            coef = np.zeros(0)
-        if fa.shape[0] == 0:
-            it.tridiagonal_solve(c_prime, inv_denom, off, rhs, vb)
-            iters = 0
-        elif integrator == 2:
-            it.friction_apply(fa, fb, coef, -friction_scale, v, rhs)
-            it.tridiagonal_solve(c_prime, inv_denom, off, rhs, vb)
-            iters = 0
-        else:
-            it.warm_start(v, a, dt, vb)
-            fixed = integrator == 1
-            iters = it.pcg_solve(diag0, off, fa, fb, coef, friction_scale, rhs, vb, tol,
-                                 sweeps if fixed else max_iter, fixed, work, pdiag, scratch)
-        if not it.finish_step(vb, v, a, dt, ab):
-            status = 2
+        status, new_link, new_vertex, rebuilt, iters = _attempt(
+            x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, ref_twist,
+            tw_theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
+            link_pairs, vertex_pairs, x_ref, row, xi_head, forces, energies, torques,
+            tw_scratch, tw_const, dt, c_prime, inv_denom, diag0, off, friction_scale,
+            mass, rhs, work, pdiag, scratch, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
+            link_model, vertex_on, skin, link_exclude, wall_mode, floor_on, dish_radius,
+            k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force,
+            head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on)
+        if status != 0 and n_sub > 1:
+            retried += 1
+            xs, vs, acc = x.copy(), v.copy(), a.copy()
+            ts, os_, als = tw_theta.copy(), omega.copy(), alpha_w.copy()
+            tans, dirs, refs = tangent.copy(), director.copy(), ref_twist.copy()
+            ls, vps, xr = link_pairs, vertex_pairs, x_ref.copy()
+            for _k in range(n_sub):
+                status, ls2, vps2, rb, iters = _attempt(
+                    xs, vs, acc, xb, vb, ab, ts, os_, als, tans, dirs, refs,
+                    tw_theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
+                    ls, vps, xr, row, xi_head, forces, energies, torques,
+                    tw_scratch, tw_const, dt_sub, sub_c_prime, sub_inv_denom, sub_diag0,
+                    sub_off, sub_friction_scale, mass, rhs, work, pdiag, scratch, rest_length,
+                    EA, EbI, K, p0, h_link, h_vertex, h, link_model, vertex_on, skin,
+                    link_exclude, wall_mode, floor_on, dish_radius, k_wall, noise_amp,
+                    n_force, n_twist, theta, Q, controlled, cmd_force, head_noise_amp,
+                    friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on)
+                if status != 0:
+                    break
+                xs[:] = xb
+                vs[:] = vb
+                acc[:] = ab
+                if twist_on:
+                    ts[:] = tw_theta_b
+                    os_[:] = omega_b
+                    als[:] = alpha_b
+                    tans[:] = tangent_b
+                    dirs[:] = director_b
+                    refs[:] = ref_twist_b
+                ls, vps = ls2, vps2
+                if rb:
+                    xr[:] = xs
+            if status == 0:
+                # the substepped result stands in the buffers, as after a plain step
+                xb[:] = xs
+                vb[:] = vs
+                ab[:] = acc
+                if twist_on:
+                    tw_theta_b[:] = ts
+                    omega_b[:] = os_
+                    alpha_b[:] = als
+                    tangent_b[:] = tans
+                    director_b[:] = dirs
+                    ref_twist_b[:] = refs
+                new_link, new_vertex, rebuilt = ls, vps, False
+                x_ref[:] = xr
+        if status != 0:
             break
+        # commit
+        x, xb = xb, x
+        v, vb = vb, v
+        a, ab = ab, a
         if twist_on:
-            it.twist_velocity_solve(xb, omega, alpha_w, torques, tw_inertia, tw_drag, tw_visc,
-                                    dt, omega_b, tw_diag, tw_off, tw_rhs)
-            if not it.finish_twist(omega_b, omega, alpha_w, dt, alpha_b):
-                status = 2
-                break
             tw_theta, tw_theta_b = tw_theta_b, tw_theta
             omega, omega_b = omega_b, omega
             alpha_w, alpha_b = alpha_b, alpha_w
             tangent, tangent_b = tangent_b, tangent
             director, director_b = director_b, director
             ref_twist, ref_twist_b = ref_twist_b, ref_twist
-        # 4. commit
-        x, xb = xb, x
-        v, vb = vb, v
-        a, ab = ab, a
         link_pairs, vertex_pairs = new_link, new_vertex
         if rebuilt:
             x_ref[:] = x
@@ -779,7 +865,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
         done += 1
     return (done, status, cursor, x, v, a, xb, vb, ab, link_pairs, vertex_pairs, iters,
             (tw_theta, omega, alpha_w, tw_theta_b, omega_b, alpha_b, tangent, director,
-             ref_twist, tangent_b, director_b, ref_twist_b))
+             ref_twist, tangent_b, director_b, ref_twist_b), retried)
 
 
 def _plain(value):
