@@ -360,3 +360,23 @@ def test_initial_condition_from_a_generator_uses_the_seed():
     np.testing.assert_array_equal(a.positions, b.positions)
     assert not np.array_equal(a.positions, c.positions)
     assert a.n_worms == 6 and a.scene.dish_radius == 30.0
+
+
+def test_a_failed_step_is_carried_through_in_substeps():
+    """A worm gliding at 500 mm/s moves 0.19 mm = 0.37 h per step, past the guard: without the
+    retry that is SimulationUnstable, with it each step is taken as 8 substeps, and the glide
+    is the same as at dt / 8 (drag only: uniform motion)."""
+    x0 = straight(1, z=2.0)
+    slow = Simulator(passive(), x0, scene="free", fidelity=QUIET.replace(substeps=1), seed=0)
+    slow._v[:, :, 1] = 500.0
+    with pytest.raises(SimulationUnstable):
+        slow.step()
+    sim = Simulator(passive(), x0, scene="free", fidelity=QUIET, seed=0)
+    sim._v[:, :, 1] = 500.0
+    sim.step(4)
+    assert sim.substepped == 4
+    fine = Simulator(passive(), x0, scene="free", fidelity=QUIET.replace(dt_factor=1 / 8), seed=0)
+    fine._v[:, :, 1] = 500.0
+    fine.step(32)
+    np.testing.assert_allclose(sim.positions, fine.positions, rtol=0, atol=1e-9)
+    assert fine.substepped == 0
