@@ -120,6 +120,8 @@ def measure(x: np.ndarray, worm: WormParams, repeats: int, clock=time.process_ti
         "stretching_forces": lambda: elastic.stretching_forces(x, l0, worm.stretching_stiffness,
                                                                forces),
         "bending_forces": lambda: elastic.bending_forces(x, l0, worm.bending_stiffness, forces),
+        "turning_angle_bending_forces": lambda: elastic.turning_angle_bending_forces(
+            x, worm.bending_stiffness, forces),
         "advance_reference_frame": lambda: twist.advance_reference_frame(x, tangent, director,
                                                                          ref_twist),
         "twist_forces": lambda: twist.twist_forces(x, theta, ref_twist, l0,

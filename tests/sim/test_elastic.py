@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wormenv.params import WormParams
-from wormenv.sim.elastic import bending_forces, stretching_forces
+from wormenv.sim.elastic import bending_forces, stretching_forces, turning_angle_bending_forces
 
 
 def random_worms(rng, n_worms=3, n_vertices=12, l0=0.9, bend=0.5, stretch=0.1, spacing=3.0):
@@ -135,3 +135,33 @@ def test_fold_back_and_zero_length_edges_stay_finite():
         energy, forces = kernel_forces(kernel, x, 1.0, 1.0)
         assert math.isfinite(energy)
         assert np.all(np.isfinite(forces))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_turning_angle_bending_is_exact_and_close_to_kb_form(seed):
+    """The authors' phi^2 / (|e_{i-1}| + |e_i|): exact gradient, and within O(phi^2, strain)
+    of the curvature-binormal form for gently bent worms."""
+    rng = np.random.default_rng(seed)
+    x = random_worms(rng, bend=0.6, stretch=0.15)
+    forces = np.zeros_like(x)
+    energy = turning_angle_bending_forces(x, 0.49, forces)
+    grad = fd_gradient(lambda y: turning_angle_bending_forces(y, 0.49, np.zeros_like(y)), x)
+    np.testing.assert_allclose(forces, -grad, atol=1e-6 * np.abs(grad).max(), rtol=0)
+    np.testing.assert_allclose(forces.sum(axis=1), 0.0, atol=1e-10)
+    gentle = random_worms(rng, bend=0.05, stretch=0.0, l0=0.9)
+    e_phi = turning_angle_bending_forces(gentle, 0.49, np.zeros_like(gentle))
+    e_kb = bending_forces(gentle, 0.9, 0.49, np.zeros_like(gentle))
+    assert e_phi == pytest.approx(e_kb, rel=0.01)
+    assert energy > 0
+
+
+def test_turning_angle_bending_straight_and_folded():
+    x = np.zeros((1, 5, 3))
+    x[0, :, 0] = np.arange(5) * 0.9
+    f = np.zeros_like(x)
+    assert turning_angle_bending_forces(x, 1.0, f) == 0.0
+    assert np.abs(f).max() < 1e-12
+    x[0, 3:, 0] = [0.9, 0.0]                     # an exact fold-back at vertex 2... and 3
+    f = np.zeros_like(x)
+    e = turning_angle_bending_forces(x, 1.0, f)
+    assert math.isfinite(e) and np.all(np.isfinite(f))

@@ -117,3 +117,73 @@ def bending_forces(x, rest_length, stiffness, forces):
             forces[w, i + 1, 1] -= gb1
             forces[w, i + 1, 2] -= gb2
     return energy
+
+
+@njit(cache=True)
+def turning_angle_bending_forces(x, stiffness, forces):
+    """Bending energy as the authors' code writes it: sum_i E_b I phi_i^2 / (|e_{i-1}| + |e_i|).
+
+    phi_i is the turning angle at vertex i and |e_{i-1}| + |e_i| twice its *current* Voronoi
+    length (sec. 2.2.1, E_b, discretised as in the reference simulator). It agrees with
+    :func:`bending_forces` to O(phi^2) and O(strain); unlike it, the energy stays finite at a
+    fold-back (phi = pi) instead of stiffening. ``stiffness`` is E_b I; returns the energy.
+    """
+    n_worms, n_vertices = x.shape[0], x.shape[1]
+    energy = 0.0
+    for w in range(n_worms):
+        for i in range(1, n_vertices - 1):
+            a0 = x[w, i, 0] - x[w, i - 1, 0]
+            a1 = x[w, i, 1] - x[w, i - 1, 1]
+            a2 = x[w, i, 2] - x[w, i - 1, 2]
+            b0 = x[w, i + 1, 0] - x[w, i, 0]
+            b1 = x[w, i + 1, 1] - x[w, i, 1]
+            b2 = x[w, i + 1, 2] - x[w, i, 2]
+            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            if la <= _TINY or lb <= _TINY:
+                continue
+            c0 = a1 * b2 - a2 * b1
+            c1 = a2 * b0 - a0 * b2
+            c2 = a0 * b1 - a1 * b0
+            sin_part = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)      # |a||b| sin phi
+            cos_part = a0 * b0 + a1 * b1 + a2 * b2                 # |a||b| cos phi
+            phi = math.atan2(sin_part, cos_part)
+            length = la + lb
+            energy += stiffness * phi * phi / length
+            # phi grad phi = (phi / S) (C grad S - S grad C) / (|a|^2 |b|^2), with
+            # grad_a S = b x c / S, grad_b S = c x a / S, grad_a C = b, grad_b C = a; phi / S
+            # tends to 1 / C on a straight worm and is kept finite at a fold-back.
+            ab = la * lb
+            if sin_part > 1e-8 * ab:
+                ratio = phi / sin_part
+            elif cos_part > 0.0:
+                ratio = 1.0 / cos_part
+            else:
+                ratio = phi / (1e-8 * ab)
+            g = 2.0 * stiffness / length * ratio / (ab * ab)
+            bxc0 = b1 * c2 - b2 * c1
+            bxc1 = b2 * c0 - b0 * c2
+            bxc2 = b0 * c1 - b1 * c0
+            cxa0 = c1 * a2 - c2 * a1
+            cxa1 = c2 * a0 - c0 * a2
+            cxa2 = c0 * a1 - c1 * a0
+            s2 = sin_part * sin_part
+            # dE/da and dE/db (the second part: the length in the denominator)
+            h = stiffness * phi * phi / (length * length)
+            ga0 = g * (cos_part * bxc0 - s2 * b0) - h * a0 / la
+            ga1 = g * (cos_part * bxc1 - s2 * b1) - h * a1 / la
+            ga2 = g * (cos_part * bxc2 - s2 * b2) - h * a2 / la
+            gb0 = g * (cos_part * cxa0 - s2 * a0) - h * b0 / lb
+            gb1 = g * (cos_part * cxa1 - s2 * a1) - h * b1 / lb
+            gb2 = g * (cos_part * cxa2 - s2 * a2) - h * b2 / lb
+            # a = x_i - x_{i-1}, b = x_{i+1} - x_i; force = -grad_x E
+            forces[w, i - 1, 0] += ga0
+            forces[w, i - 1, 1] += ga1
+            forces[w, i - 1, 2] += ga2
+            forces[w, i, 0] += gb0 - ga0
+            forces[w, i, 1] += gb1 - ga1
+            forces[w, i, 2] += gb2 - ga2
+            forces[w, i + 1, 0] -= gb0
+            forces[w, i + 1, 1] -= gb1
+            forces[w, i + 1, 2] -= gb2
+    return energy
