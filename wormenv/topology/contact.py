@@ -194,8 +194,9 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
     Curve boxes propose pairs; the segments of the curves involved go into a hashed uniform grid
     of cells of side cutoff + longest segment, keyed by segment midpoint, so that any two
     segments closer than the cutoff lie in neighbouring cells. Each segment then meets only the
-    segments of the 27 cells around it, and of those only the ones of candidate partners whose
-    contact is not yet decided.
+    segments of its own cell and of the 13 cells on one side of it (so that each segment pair
+    is met once), and of those only the ones of candidate partners whose contact is not yet
+    decided.
     """
     n = offsets.shape[0] - 1
     curve_box, _, _ = _boxes(flat, offsets)
@@ -217,7 +218,8 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
     seg_vertex = np.empty(n_seg, dtype=np.int64)
     seg_curve = np.empty(n_seg, dtype=np.int64)
     mid = np.empty((n_seg, 3))
-    longest_sq = 0.0
+    half = np.empty(n_seg)                  # half lengths
+    longest = 0.0
     m = 0
     for k in range(n):
         if not active[k]:
@@ -229,9 +231,10 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
             for d in range(3):
                 mid[m, d] = 0.5 * (flat[v, d] + flat[v + 1, d])
                 length_sq += (flat[v + 1, d] - flat[v, d]) ** 2
-            longest_sq = max(longest_sq, length_sq)
+            half[m] = 0.5 * np.sqrt(length_sq)
+            longest = max(longest, 2.0 * half[m])
             m += 1
-    cell_size = cutoff + np.sqrt(longest_sq)
+    cell_size = cutoff + longest
     lo = np.empty(3)
     for d in range(3):
         lo[d] = mid[:, d].min()
@@ -258,26 +261,41 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
 
     best = np.full((n, n), cutoff_sq)
     for s in range(n_seg):
-        i = seg_curve[s]
+        ci = seg_curve[s]
         vs = seg_vertex[s]
+        # the cell itself and the 13 neighbours "after" it: each segment pair is met once
         for ox in range(-1, 2):
             for oy in range(-1, 2):
                 for oz in range(-1, 2):
+                    if ox < 0 or (ox == 0 and (oy < 0 or (oy == 0 and oz < 0))):
+                        continue
+                    own = ox == 0 and oy == 0 and oz == 0
                     cx = cell[s, 0] + ox
                     cy = cell[s, 1] + oy
                     cz = cell[s, 2] + oz
                     h = _cell_hash(cx, cy, cz, mask)
                     for b in range(bucket_start[h], bucket_start[h + 1]):
                         t = bucket[b]
-                        j = seg_curve[t]
-                        if j <= i or not candidate[i, j]:
+                        cj = seg_curve[t]
+                        if cj == ci or (own and t < s):
+                            continue
+                        i = min(ci, cj)
+                        j = max(ci, cj)
+                        if not candidate[i, j]:
                             continue
                         if first_hit and best[i, j] < cutoff_sq:
                             continue                # contact already decided
                         if cell[t, 0] != cx or cell[t, 1] != cy or cell[t, 2] != cz:
                             continue                # another cell sharing the bucket
-                        vt = seg_vertex[t]
-                        d2 = _segment_distance_sq_at(flat, vs, vt)
+                        # cheap rejection: segments within the cutoff have their midpoints
+                        # within cutoff + half of each length
+                        reach = cutoff + half[s] + half[t]
+                        gx = mid[s, 0] - mid[t, 0]
+                        gy = mid[s, 1] - mid[t, 1]
+                        gz = mid[s, 2] - mid[t, 2]
+                        if gx * gx + gy * gy + gz * gz >= reach * reach:
+                            continue
+                        d2 = _segment_distance_sq_at(flat, vs, seg_vertex[t])
                         if d2 < best[i, j]:
                             best[i, j] = d2
     count = 0
