@@ -223,7 +223,14 @@ def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
         q1 += w1 - m1
         q2 += w2 - m2
         m0, m1, m2 = w0, w1, w2
-        if m0 * m0 + m1 * m1 + m2 * m2 >= 2.0 * two_h * two_h + li2 + lj2:
+        mm2 = m0 * m0 + m1 * m1 + m2 * m2
+        if mm2 >= 2.0 * two_h * two_h + li2 + lj2:
+            continue
+        # Separating axis along the midpoint line: the segments' shadows on it are at least
+        # |m| - (|e_i . m| + |e_j . m|) / (2 |m|) apart, tight for side-by-side links.
+        mm = math.sqrt(mm2)
+        if mm - 0.5 * (abs(d10 * m0 + d11 * m1 + d12 * m2)
+                       + abs(d20 * m0 + d21 * m1 + d22 * m2)) / max(mm, _TINY) >= two_h:
             continue
         li = math.sqrt(li2)
         lj = math.sqrt(lj2)
