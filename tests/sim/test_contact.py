@@ -274,3 +274,42 @@ def test_link_pushed_onto_a_crossing_link(model):
         assert 0 < gap < 2 * h_eff
         assert P.edge_length ** 2 * contact_force_magnitude(p, K, P0) == \
             pytest.approx(2 * push, rel=1e-3)
+
+
+def test_all_kernels_stay_finite_on_degenerate_worms():
+    """Coincident vertices, zero-length and folded edges, collinear and stacked worms: every
+    kernel returns finite energies and forces (the simulator turns blow-ups into errors)."""
+    from wormenv.sim.elastic import bending_forces, stretching_forces, turning_angle_bending_forces
+    from wormenv.sim.friction import friction_pairs, twist_friction_torques
+    from wormenv.sim.twist import (advance_reference_frame, initial_reference_frame,
+                                   twist_forces, twist_viscous_torques)
+    rng = np.random.default_rng(12)
+    for trial in range(30):
+        x = np.round(rng.normal(size=(3, 8, 3)) * 0.7, 1)   # a coarse lattice: many coincidences
+        x[trial % 3, 2:5] = x[trial % 3, 2]                 # a run of coincident vertices
+        if trial % 4 == 0:
+            x[1] = x[0]                                      # two worms on top of each other
+        h_eff = P.link_contact_radius
+        links = link_pairs(x, 2 * h_eff + 2.0, 0.0)
+        verts = vertex_pairs(x, 2 * P.vertex_contact_radius, 0.0)
+        f = np.zeros_like(x)
+        torques = np.zeros((3, 7))
+        energies = [
+            stretching_forces(x, 0.9, 1.0, f), bending_forces(x, 0.9, 1.0, f),
+            turning_angle_bending_forces(x, 1.0, f),
+            paper_link_contact(x, links, K, h_eff, P0, f),
+            segment_link_contact(x, links, K, h_eff, P0, f),
+            segment_link_contact(x, links, K, h_eff, P0, f, 0.9),
+            vertex_contact(x, verts, K, P.vertex_contact_radius, P0, f),
+            vertex_contact(x, verts, K, P.vertex_contact_radius, P0, f, 0.9)]
+        tangent, director = initial_reference_frame(x)
+        ref_twist = np.zeros((3, 6))
+        advance_reference_frame(x + 0.01, tangent, director, ref_twist)
+        energies.append(twist_forces(x, rng.normal(size=(3, 7)), ref_twist, 0.9, 1.0, f, torques))
+        energies.append(twist_viscous_torques(x, rng.normal(size=(3, 7)), 0.9, 1.0, torques))
+        a, b, c = friction_pairs(x, links, h_eff, 0.9)
+        twist_friction_torques(x, rng.normal(size=x.shape), links, h_eff, 1.0, torques)
+        assert np.all(np.isfinite(energies)), energies
+        assert np.all(np.isfinite(f)) and np.all(np.isfinite(torques)) and np.all(np.isfinite(c))
+        for arr in (tangent, director, ref_twist):
+            assert np.all(np.isfinite(arr))
