@@ -15,6 +15,11 @@ Which cutoff to pass: for the ``paper`` link model, whose test is the midpoint d
 ``2 h_eff`` plus any Verlet skin; for the ``segment`` model two links can touch while their
 midpoints are up to ``2 h_eff + (|e_i| + |e_j|) / 2`` apart, so pass ``2 h_eff + max |e|`` plus
 the skin (:func:`link_cutoff` does this sum).
+
+Periodic boxes: :func:`link_pairs_periodic` and :func:`vertex_pairs_periodic` wrap differences
+to the minimum image along the axes whose ``box`` side is positive (the contact and friction
+kernels have ``_periodic`` twins taking the same ``box``). Work arrays are allocated per call
+(``np.empty``, about a microsecond in all), so callers keep no buffers.
 """
 from __future__ import annotations
 
