@@ -629,14 +629,21 @@ def _longest_edge(x):
 
 
 @njit(cache=True)
-def _max_distance(x, y):
-    worst = 0.0
+def _two_largest_moves(x, y):
+    """The sum of the two largest vertex displacements from ``y`` to ``x``: no distance between
+    two vertices (or two link midpoints, or two segments) can have shrunk by more."""
+    first = 0.0
+    second = 0.0
     for w in range(x.shape[0]):
         for k in range(x.shape[1]):
             d2 = ((x[w, k, 0] - y[w, k, 0]) ** 2 + (x[w, k, 1] - y[w, k, 1]) ** 2
                   + (x[w, k, 2] - y[w, k, 2]) ** 2)
-            worst = max(worst, d2)
-    return math.sqrt(worst)
+            if d2 > first:
+                second = first
+                first = d2
+            elif d2 > second:
+                second = d2
+    return math.sqrt(first) + math.sqrt(second)
 
 
 @njit(cache=True)
@@ -684,9 +691,9 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
         if floor_on:
             bd.project_floor(xb, h, 0.1)
         bd.project_wall(xb, dish_radius)
-    # Verlet lists stay valid while no vertex is more than half the skin from where it was at
-    # the last rebuild (then no pair distance has shrunk by more than the skin)
-    rebuilt = _max_distance(xb, x_ref) > 0.5 * skin
+    # Verlet lists stay valid while no pair distance can have shrunk by more than the skin since
+    # the last rebuild
+    rebuilt = _two_largest_moves(xb, x_ref) > skin
     if rebuilt:
         if link_model != 0:
             cutoff = 2.0 * h_link + skin
