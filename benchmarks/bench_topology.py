@@ -22,7 +22,8 @@ import numpy as np
 
 from wormenv.params import WormParams
 from wormenv.topology import linking_number, tangle_stats, writhe
-from wormenv.topology.linking import _link_pair, _writhe_one
+from wormenv.topology.curves import pack_curves
+from wormenv.topology.linking import _link_pairs
 
 REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "tangle_code"
 
@@ -122,13 +123,17 @@ def main(argv: list[str] | None = None) -> int:
     a, b = worm_pair()
     rows = []
     n = int(20000 * scale) or 100
-    t_kernel = best_time(_link_pair, a, b, calls=n)
+    flat, offsets = pack_curves("curves", [a, b])
+    out = np.empty(1)
+    pair, self_pair = np.array([[0, 1]]), np.array([[0, 0]])
+    t_kernel = best_time(_link_pairs, flat, offsets, pair, out, calls=n)
     rows.append(("Lk, two 41-edge worms (kernel)", t_kernel,
-                 f"Lk = {_link_pair(a, b):.12f}; target <= 10 us"))
+                 f"Lk = {out[0]:.12f}; target <= 10 us"))
     rows.append(("Lk, two 41-edge worms (linking_number)",
                  best_time(linking_number, a, b, calls=n),
                  "with the input checks"))
-    rows.append(("writhe, one 41-edge worm (kernel)", best_time(_writhe_one, a, calls=n),
+    rows.append(("writhe, one 41-edge worm (kernel)",
+                 best_time(_link_pairs, flat, offsets, self_pair, out, calls=n),
                  f"Wr = {writhe(a):.6f}"))
 
     scenes = {"100 straight worms (synthetic)": straight_start(),

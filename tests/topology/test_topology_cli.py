@@ -1,13 +1,26 @@
 """``wormenv tangle`` and ``wormenv tangle-radius`` on .npz files made here and the authors'
-.mat files."""
+.mat files.
+
+Most tests drive the subcommands through a parser of their own built by ``register`` (what
+``wormenv.cli`` does), so that they do not import every other subpackage's commands; the
+error-path test goes through ``wormenv.cli.main``, which turns ValueErrors into messages.
+"""
 from __future__ import annotations
+
+import argparse
 
 import numpy as np
 import pytest
 
-from wormenv.cli import main
 from wormenv.topology import tangle_stats
-from wormenv.topology.cli import contact_link_against_radius
+from wormenv.topology.cli import contact_link_against_radius, register
+
+
+def main(argv):
+    parser = argparse.ArgumentParser(prog="wormenv")
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(argv)
+    return args.func(args)
 
 
 def hopf_worms():
@@ -43,6 +56,8 @@ def test_tangle_prints_a_table_over_frames(tmp_path, capsys):
 
 
 def test_tangle_reports_bad_input_cleanly(tmp_path, capsys):
+    from wormenv.cli import main
+
     assert main(["tangle", str(tmp_path / "missing.npz")]) == 2
     assert "does not exist" in capsys.readouterr().err
     path = tmp_path / "frame.npz"

@@ -161,11 +161,11 @@ def _pair_distance_sq(flat, offsets, chunk_box, chunk_start, i, j, cutoff_sq, fi
 
 
 @njit(cache=True)
-def _candidate_curves(curve_box, cutoff):
-    """N x N flags of curve pairs whose boxes come within ``cutoff``: sort-and-sweep along x."""
+def _candidate_curves(curve_box, order, cutoff):
+    """N x N flags of curve pairs whose boxes come within ``cutoff``: sort-and-sweep along x
+    (``order`` sorts the boxes by their lower x)."""
     n = curve_box.shape[0]
     candidate = np.zeros((n, n), dtype=np.bool_)
-    order = np.argsort(curve_box[:, 0])
     cutoff_sq = cutoff * cutoff
     count = 0
     for oi in range(n):
@@ -187,7 +187,7 @@ def _cell_hash(cx, cy, cz, mask):
 
 
 @njit(cache=True)
-def _close_pairs(flat, offsets, cutoff, first_hit):
+def _close_pairs_kernel(flat, offsets, curve_box, order, cutoff, first_hit):
     """Curve pairs (i < j) closer than ``cutoff`` and their distances (with ``first_hit``, some
     distance below the cutoff: enough to decide contact).
 
@@ -199,8 +199,7 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
     decided.
     """
     n = offsets.shape[0] - 1
-    curve_box, _, _ = _boxes(flat, offsets)
-    candidate, n_candidates = _candidate_curves(curve_box, cutoff)
+    candidate, n_candidates = _candidate_curves(curve_box, order, cutoff)
     cutoff_sq = cutoff * cutoff
     if n_candidates == 0:
         return np.empty((0, 2), dtype=np.int64), np.empty(0)
@@ -237,7 +236,9 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
     cell_size = cutoff + longest
     lo = np.empty(3)
     for d in range(3):
-        lo[d] = mid[:, d].min()
+        lo[d] = mid[0, d]
+        for m in range(1, n_seg):
+            lo[d] = min(lo[d], mid[m, d])
     cell = np.empty((n_seg, 3), dtype=np.int64)
     limit = 2.0 ** 40                       # clipping keeps neighbours neighbours
     for s in range(n_seg):
@@ -253,13 +254,18 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
         bucket_start[_cell_hash(cell[s, 0], cell[s, 1], cell[s, 2], mask) + 1] += 1
     for b in range(table):
         bucket_start[b + 1] += bucket_start[b]
-    fill = bucket_start[:-1].copy()
+    fill = np.empty(table, dtype=np.int64)
+    for h in range(table):
+        fill[h] = bucket_start[h]
     for s in range(n_seg):
         h = _cell_hash(cell[s, 0], cell[s, 1], cell[s, 2], mask)
         bucket[fill[h]] = s
         fill[h] += 1
 
-    best = np.full((n, n), cutoff_sq)
+    best = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            best[i, j] = cutoff_sq
     for s in range(n_seg):
         ci = seg_curve[s]
         vs = seg_vertex[s]
@@ -314,6 +320,20 @@ def _close_pairs(flat, offsets, cutoff, first_hit):
                 dist[count] = np.sqrt(best[i, j])
                 count += 1
     return pairs, dist
+
+
+def curve_boxes(flat, offsets) -> np.ndarray:
+    """(N, 6) bounding boxes (lo xyz, hi xyz) of the packed curves."""
+    starts = offsets[:-1]
+    return np.concatenate((np.minimum.reduceat(flat, starts, axis=0),
+                           np.maximum.reduceat(flat, starts, axis=0)), axis=1)
+
+
+def _close_pairs(flat, offsets, cutoff, first_hit):
+    """Pairs closer than ``cutoff`` and their distances (see ``_close_pairs_kernel``)."""
+    box = curve_boxes(flat, offsets)
+    order = np.argsort(box[:, 0], kind="stable")
+    return _close_pairs_kernel(flat, offsets, box, order, float(cutoff), bool(first_hit))
 
 
 def touching_pairs(flat, offsets, radius):

@@ -266,18 +266,6 @@ def _gauss_sum(a, b, self_pairs, ux, uy, uz, bt, acc):
 
 
 @njit(cache=True)
-def _link_pair(a, b):
-    ux, uy, uz, bt, acc = _workspace(max(a.shape[0], b.shape[0]))
-    return _gauss_sum(a, b, False, ux, uy, uz, bt, acc)
-
-
-@njit(cache=True)
-def _writhe_one(a):
-    ux, uy, uz, bt, acc = _workspace(a.shape[0])
-    return _gauss_sum(a, a, True, ux, uy, uz, bt, acc)
-
-
-@njit(cache=True)
 def _link_pairs(flat, offsets, pairs, out):
     """Lk of the packed curves for each row (i, j) of ``pairs`` (the writhe when i == j)."""
     nmax = 2
@@ -289,6 +277,12 @@ def _link_pairs(flat, offsets, pairs, out):
         j = pairs[p, 1]
         out[p] = _gauss_sum(flat[offsets[i]:offsets[i + 1]], flat[offsets[j]:offsets[j + 1]],
                             i == j, ux, uy, uz, bt, acc)
+
+
+# one compiled entry point serves single pairs too (each numba entry point costs seconds of
+# compilation on a cold cache)
+_PAIR_01 = np.array([[0, 1]], dtype=np.int64)
+_PAIR_00 = np.array([[0, 0]], dtype=np.int64)
 
 
 def linking_number(a, b) -> float:
@@ -313,12 +307,17 @@ def linking_number(a, b) -> float:
     """
     a = as_curve("a", a)
     b = as_curve("b", b)
-    return float(_link_pair(a, b))
+    out = np.empty(1)
+    _link_pairs(np.concatenate((a, b)), np.array([0, len(a), len(a) + len(b)]), _PAIR_01, out)
+    return float(out[0])
 
 
 def writhe(a) -> float:
     """Open writhe Wr(a) = Lk(a, a) (sec. 4.1): the Gauss integral over distinct segment pairs."""
-    return float(_writhe_one(as_curve("a", a)))
+    a = as_curve("a", a)
+    out = np.empty(1)
+    _link_pairs(a, np.array([0, len(a)]), _PAIR_00, out)
+    return float(out[0])
 
 
 def linking_matrix(curves) -> np.ndarray:
