@@ -1,15 +1,18 @@
 """The Simulator: the rod model of sec. 2.2-2.3 composed from its kernels, stepped in time.
 
-One step (see `wormenv.sim.integrator` for the scheme):
+One step (see `wormenv.sim.integrator` for the scheme), all of it in one compiled loop over a
+block of steps (`_run_block`), so that Python is entered once per block, not per step:
 
 1. positions x' = x + dt v + dt^2 a / 2 (and the authors' projection onto the dish, if chosen);
-   a vertex that would move more than ``MAX_STEP_FRACTION`` h raises `SimulationUnstable`;
-2. forces at x': stretching and bending (exact gradients), link-link contact over a Verlet pair
-   list from the cell grid (rebuilt when the worms have moved half the skin), vertex contact,
-   soft walls, force noise, the head drive;
-3. the new velocity from one implicit solve of drag + viscous Laplacian + friction;
-4. only then is the step committed (state, drive, noise pointer, time): a failure leaves the
-   last good state.
+2. forces at x': stretching and bending (exact gradients), dynamic twist with its frames
+   transported in time, link-link contact over a Verlet pair list from the cell grid (rebuilt
+   when the two largest displacements since the last rebuild exceed the skin), vertex
+   contact, soft walls, force noise, the head drive;
+3. the new velocity (and twist rate) from one implicit solve of drag + viscous term + friction;
+4. a step in which a vertex would move more than ``MAX_STEP_FRACTION`` h or a velocity is not
+   finite is taken again from the same state as ``Fidelity.substeps`` substeps; if that fails
+   too, `SimulationUnstable` is raised with the last good state kept;
+5. only then is the step committed (state, drive, noise pointer, time).
 
 Randomness: one `numpy.random.Generator` per simulator. Each step consumes a fixed number of
 normals and uniforms, drawn in blocks of ``block`` steps; a checkpoint stores the generator's
@@ -36,6 +39,7 @@ from wormenv.sim import integrator as it
 from wormenv.sim import twist as tw
 from wormenv.sim.drive import HeadDrive, advance_head_drive, head_direction, head_drive_forces
 from wormenv.sim.fidelity import Fidelity, as_fidelity
+from wormenv.sim.friction import friction_pairs, twist_friction_torques
 
 # A vertex moving further than this fraction of the worm radius in one step is a blow-up: at the
 # paper's speeds a head moves about 0.08 h per step.
@@ -52,12 +56,9 @@ ENERGY_TERMS = ("stretching", "bending", "link_contact", "vertex_contact", "floo
 _LINK_MODELS = {"none": 0, "paper": 1, "segment": 2}
 _INTEGRATORS = {"implicit-cg": 0, "implicit-sweeps": 1, "implicit-lagged": 2}
 
-from wormenv.sim.friction import friction_pairs, twist_friction_torques  # noqa: E402
-HAVE_FRICTION = True
-
 
 def _optional(module: str):
-    """A kernel module of the kernels engineer, or None while it has not landed."""
+    """An optional module (the initial conditions), or None when it is absent."""
     import importlib
     try:
         return importlib.import_module(module)
@@ -164,8 +165,7 @@ class Simulator:
         self.link_model = f.contact_model
         vc = p.vertex_contact if f.vertex_contact is None else f.vertex_contact
         self.vertex_contact_on = bool(vc)
-        self.friction_on = bool(f.friction and worm.friction > 0 and HAVE_FRICTION
-                                and self.link_model != "none")
+        self.friction_on = bool(f.friction and worm.friction > 0 and self.link_model != "none")
         s = self.scene
         self.wall_stiffness = (s.wall_stiffness if s.wall_stiffness is not None
                                else WALL_STIFFNESS_FACTOR * worm.stretching_stiffness
@@ -220,7 +220,6 @@ class Simulator:
         self._forces = np.zeros(shape)
         self._energy_out = np.zeros(len(ENERGY_TERMS))
         self._x_ref = np.zeros(shape)
-        self._friction_pairs = None
         # dynamic twist (eq. 6b): per-edge angle, rate, its acceleration, frames; constants
         ne = self.n_vertices - 1
         self._tw_state = None
@@ -316,7 +315,7 @@ class Simulator:
             self._vertex_pairs = np.zeros((0, 4), dtype=np.int64)
 
     # ------------------------------------------------------------------ forces
-    def _compute_forces(self, x, forces, force_noise, with_drive=True) -> dict:
+    def _compute_forces(self, x, forces, force_noise) -> dict:
         """All forces at ``x`` into ``forces`` (zeroed here); returns the energies by term."""
         forces.fill(0.0)
         worm, e = self.params.worm, {}
@@ -355,14 +354,6 @@ class Simulator:
                             self.params.worm.twisting_stiffness, np.zeros_like(self._x), torques)
             self._tw_state[2][:] = torques / self._tw_const[0]
         return a
-
-    def _update_friction(self, x):
-        if self.friction_on:
-            fa, fb, c = friction_pairs(x, self._link_pairs, self.h_link,
-                                       self.rest_length)
-            self._friction_pairs = (fa, fb, c)
-        else:
-            self._friction_pairs = None
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
@@ -605,7 +596,6 @@ class Simulator:
         sim._tw_state = [np.ascontiguousarray(arrays[f"twist_{i}"]) for i in range(12)]
         sim._link_pairs = np.ascontiguousarray(arrays["link_pairs"], dtype=np.int64)
         sim._vertex_pairs = np.ascontiguousarray(arrays["vertex_pairs"], dtype=np.int64)
-        sim._update_friction(sim._x)
         return sim
 
     def __repr__(self) -> str:
