@@ -380,3 +380,27 @@ def test_a_failed_step_is_carried_through_in_substeps():
     fine.step(32)
     np.testing.assert_allclose(sim.positions, fine.positions, rtol=0, atol=1e-9)
     assert fine.substepped == 0
+
+
+@pytest.mark.parametrize("distribution", ["gaussian", "uniform"])
+def test_force_noise_balances_drag_as_fluctuation_dissipation_predicts(distribution):
+    """The centre of mass of a free worm obeys M dV = -Gamma V dt + sqrt(2 D_b L) dW (the
+    viscous term and the elastic forces are internal), so Var(V) = D_b L / (Gamma M) per
+    component with M = rho A L, Gamma = gamma_d A L: the noise amplitude and the scheme."""
+    params = passive()
+    worm = params.worm
+    x0 = straight(8, spacing=10.0, z=5.0)
+    fid = Fidelity(contact_model="none", friction=False, noise_distribution=distribution)
+    sim = Simulator(params, x0, scene="free", fidelity=fid, seed=7)
+    sim.step(1000)                                        # 4 relaxation times rho / gamma_d
+    samples = []
+    for _ in range(300):
+        sim.step(60)                                      # a quarter relaxation time apart
+        samples.append(sim.velocities.mean(axis=1))       # (8, 3) centre-of-mass velocities
+    samples = np.array(samples)
+    length = worm.edge_length * sim.n_vertices
+    expected = worm.force_noise * length / (worm.skin_drag * worm.area * length
+                                           * worm.density * worm.area * length)
+    measured = samples.var(axis=0).mean()
+    # 300 samples x 24 components, correlated over ~4 samples: a few percent of error
+    assert measured == pytest.approx(expected, rel=0.12), (measured, expected)
