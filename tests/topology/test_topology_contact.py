@@ -198,3 +198,17 @@ def test_tangle_spacing_matches_brute_force(scene):
                     best = min(best, segment_distance_sq(c[-1], c[-1], other[t], other[t + 1]))
         heads.append(np.sqrt(best))
     assert tangle_spacing(curves) == pytest.approx(np.mean(heads), abs=1e-12)
+
+
+def test_broadphase_handles_far_apart_groups_and_huge_coordinates():
+    # two linked rings near the origin, two more 1e9 away, one lone ring 1e15 away: the hashed
+    # grid's cells span a huge range and clip, and must still find exactly the touching pairs
+    def pair(centre):
+        return [ring(16, 1.0, centre, "xy"), ring(16, 1.0, np.add(centre, (1.0, 0.0, 0.0)), "xz")]
+    curves = pair((0.0, 0.0, 0.0)) + pair((1e9, -1e9, 3e9)) + [ring(16, 1.0, (1e15, 0, 0), "xy")]
+    s = tangle_stats(curves, 0.6)                # the linked rings are 0.96 apart
+    assert {tuple(p) for p in s.touching} == {(0, 1), (2, 3)}
+    assert s.contact_link[0, 1] == pytest.approx(1.0, abs=1e-9)
+    assert s.contact_link[2, 3] == pytest.approx(1.0, abs=1e-6)     # rounding at 1e9 offsets
+    assert s.total_contact_link == pytest.approx(4 / 5, abs=1e-6)
+    assert np.isfinite(tangle_spacing(curves))
