@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from wormenv._validate import check_positive
-from wormenv.topology.curves import pack_curves
+from wormenv.topology.curves import as_curve, pack_curves
 from wormenv.topology.linking import _link_pairs
 
 _CHUNK = 8          # segments per chunk box: about sqrt(41), so both levels cost alike
@@ -89,10 +89,10 @@ def segment_distance_sq(p0, p1, q0, q1):
 
 
 @njit(cache=True)
-def _boxes(flat, offsets):
-    """Per-curve boxes (N, 6) and per-chunk boxes, with each curve's first chunk index."""
+def _chunk_boxes(flat, offsets):
+    """Boxes (lo xyz, hi xyz) over chunks of ``_CHUNK`` consecutive segments of each curve, and
+    each curve's first chunk index (curve k owns chunks chunk_start[k] .. chunk_start[k+1]-1)."""
     n = offsets.shape[0] - 1
-    curve_box = np.empty((n, 6))
     chunk_start = np.empty(n + 1, dtype=np.int64)
     chunk_start[0] = 0
     for k in range(n):
@@ -101,26 +101,19 @@ def _boxes(flat, offsets):
     chunk_box = np.empty((chunk_start[n], 6))
     for k in range(n):
         v0 = offsets[k]
-        n_seg = offsets[k + 1] - v0 - 1
+        last = offsets[k + 1] - 1                   # the curve's last vertex
         for c in range(chunk_start[k + 1] - chunk_start[k]):
             lo = v0 + c * _CHUNK
-            hi = min(lo + _CHUNK, v0 + n_seg)       # last vertex of the chunk's segments
-            box = chunk_box[chunk_start[k] + c]
+            hi = min(lo + _CHUNK, last)             # last vertex of the chunk's segments
+            row = chunk_start[k] + c
             for d in range(3):
-                box[d] = flat[lo, d]
-                box[d + 3] = flat[lo, d]
+                chunk_box[row, d] = flat[lo, d]
+                chunk_box[row, d + 3] = flat[lo, d]
             for v in range(lo + 1, hi + 1):
                 for d in range(3):
-                    box[d] = min(box[d], flat[v, d])
-                    box[d + 3] = max(box[d + 3], flat[v, d])
-        for d in range(3):
-            curve_box[k, d] = np.inf
-            curve_box[k, d + 3] = -np.inf
-        for c in range(chunk_start[k], chunk_start[k + 1]):
-            for d in range(3):
-                curve_box[k, d] = min(curve_box[k, d], chunk_box[c, d])
-                curve_box[k, d + 3] = max(curve_box[k, d + 3], chunk_box[c, d + 3])
-    return curve_box, chunk_box, chunk_start
+                    chunk_box[row, d] = min(chunk_box[row, d], flat[v, d])
+                    chunk_box[row, d + 3] = max(chunk_box[row, d + 3], flat[v, d])
+    return chunk_box, chunk_start
 
 
 @njit(cache=True)
@@ -354,8 +347,8 @@ def pair_distances(curves, cutoff):
 
 def minimum_distance(a, b) -> float:
     """Smallest distance between two polylines (the tube-contact test of eq. 2 is < 2r)."""
-    flat, offsets = pack_curves("curves", [a, b])
-    _, chunk_box, chunk_start = _boxes(flat, offsets)
+    flat, offsets = pack_curves("curves", [as_curve("a", a), as_curve("b", b)])
+    chunk_box, chunk_start = _chunk_boxes(flat, offsets)
     return float(np.sqrt(_pair_distance_sq(flat, offsets, chunk_box, chunk_start, 0, 1,
                                            np.inf, False)))
 

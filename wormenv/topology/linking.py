@@ -14,13 +14,13 @@ each by the van Oosterom-Strackee formula
 
 which stays at machine precision for the nearly coplanar segment pairs of worms lying side by
 side (the arcsin form loses about sqrt(eps) there). The two half-angles are added by
-multiplying the complex numbers D + iN, so each segment pair costs one atan2; the quadrilateral
-of two straight segments never subtends more than a hemisphere (|Omega| < 2 pi), so the
-product's argument is the sum itself, not the sum modulo 2 pi.
+multiplying the complex numbers D + iN; the quadrilateral of two straight segments never
+subtends more than a hemisphere (|Omega| < 2 pi), so the product's argument is the sum itself,
+not the sum modulo 2 pi. Four grid rows then share one atan2 (``_cell_rows4``).
 
-Sign convention (tested): Lk(a, b) = Lk(b, a); reversing either curve or mirroring space flips
-the sign; a right-handed Hopf link (two closed curves, each turning counterclockwise about the
-other's direction, as the right-hand rule) has Lk = +1.
+Sign convention (tested): eq. 1 as written, right-handed: a curve running along +z through a
+loop that turns counterclockwise about +z has Lk = +1. Lk(a, b) = Lk(b, a); reversing either
+curve or mirroring space flips the sign.
 
 The unit vectors u_ij = (b_j - a_i) / |b_j - a_i| live on the (n+1) x (m+1) vertex grid and
 are shared by the four segment pairs around each vertex pair; the cell loop is branch-free

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from wormenv.topology.contact import _box_gap_sq, _boxes, _CHUNK
+from wormenv.topology.contact import _CHUNK, _box_gap_sq, _chunk_boxes
 from wormenv.topology.curves import pack_curves
 
 
@@ -36,7 +36,7 @@ def _nearest_other(flat, offsets, vertex_of_curve):
 
     Chunk boxes whose distance from the point already exceeds the best found are skipped.
     """
-    _, chunk_box, chunk_start = _boxes(flat, offsets)
+    chunk_box, chunk_start = _chunk_boxes(flat, offsets)
     n = offsets.shape[0] - 1
     out = np.empty(n)
     point_box = np.empty((1, 6))
