@@ -404,3 +404,18 @@ def test_force_noise_balances_drag_as_fluctuation_dissipation_predicts(distribut
     measured = samples.var(axis=0).mean()
     # 300 samples x 24 components, correlated over ~4 samples: a few percent of error
     assert measured == pytest.approx(expected, rel=0.12), (measured, expected)
+
+
+def test_fidelity_can_coarsen_the_mesh():
+    """20 links of 2 mm: the contact stiffness grows as l0^2, the mass as l0, so the bound
+    tightens (0.34 ms) and the paper's dt is refused; 0.8 of it runs."""
+    with pytest.raises(ValueError, match="dt"):
+        Simulator.from_preset("paper-slow", ic="8_worms", fidelity=Fidelity(n_edges=20))
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=0,
+                                fidelity=Fidelity(n_edges=20, dt_factor=0.8))
+    assert sim.positions.shape == (8, 21, 3)
+    assert sim.params.worm.n_edges == 20
+    assert sim.rest_length == pytest.approx(2.0)
+    sim.step(200)
+    edges = np.linalg.norm(np.diff(sim.positions, axis=1), axis=-1)
+    assert abs(edges.mean() / sim.rest_length - 1) < 0.03

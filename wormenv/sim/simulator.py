@@ -599,6 +599,8 @@ class Simulator:
         return sim
 
     def __repr__(self) -> str:
+        if not hasattr(self, "_time"):          # failed in construction
+            return "Simulator(<not constructed>)"
         return (f"Simulator(n_worms={self.n_worms}, n_vertices={self.n_vertices}, "
                 f"t={self._time:.4g} s, dt={self.dt:.4g} s, scene={self.scene.kind!r}, "
                 f"fidelity={self.fidelity.name!r}, terms={self.active_terms})")
