@@ -82,10 +82,10 @@ def _load_ic(ic, params: Params, rng):
             ic = initial.load_mat(ic)
         else:
             ic = initial.named_initial_condition(ic, params.worm)
-    if initial is not None and isinstance(ic, initial.InitialCondition):
-        return ic.positions.copy(), ic.dish_radius, ic.name
-    if hasattr(ic, "positions") and hasattr(ic, "dish_radius"):
-        return np.asarray(ic.positions, dtype=np.float64), ic.dish_radius, getattr(ic, "name", "")
+    dish_radius, name = None, "array"
+    if hasattr(ic, "positions") and hasattr(ic, "dish_radius"):    # an InitialCondition
+        dish_radius, name = ic.dish_radius, getattr(ic, "name", "")
+        ic = ic.positions
     try:
         arr = np.asarray(ic)
     except Exception as exc:
@@ -96,7 +96,7 @@ def _load_ic(ic, params: Params, rng):
         raise ValueError(f"ic must have shape (N, n, 3) with n >= 3, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError("ic contains NaN or inf")
-    return np.array(arr, dtype=np.float64), None, "array"
+    return np.array(arr, dtype=np.float64), dish_radius, name
 
 
 class Simulator:
