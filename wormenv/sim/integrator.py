@@ -29,6 +29,10 @@ Friction couples worms; three solvers (`Fidelity.integrator`):
   relative residual (the reference);
 - ``implicit-sweeps``: the same iteration for a fixed number of steps;
 - ``implicit-lagged``: friction taken at the old velocity v (explicit), one tridiagonal solve.
+
+Dynamic twist (eq. 6b) is stepped by the same scheme per edge (`twist_velocity_solve`): angle
+explicit, twist rate implicit in the twist drag and the viscous twist operator, one tridiagonal
+solve per worm whose off-diagonals follow the worm's bends.
 """
 from __future__ import annotations
 
@@ -64,7 +68,8 @@ def stability_bound(worm, wall_stiffness: float = 0.0, vertex_contact: bool = Fa
     ``segment`` model can put a pair's whole force on one vertex (closest point at a link end),
     and a vertex at a crossing is the closest point of up to four pairs: counted four times.
     Vertex contact adds K l0^2 / (2 h_eff,v). Deep overlaps stiffen the contact by
-    1 + 3 p0 p^2; the run-time guard (`SimulationUnstable`) catches a step that went there.
+    1 + 3 p0 p^2; a step that goes there is caught at run time and retried in substeps
+    (`Simulator`, `Fidelity.substeps`).
     """
     l0 = worm.edge_length
     mass = worm.density * worm.area * l0 * mass_scale
