@@ -171,3 +171,48 @@ def test_linking_matrix_has_lk_off_and_writhe_on_the_diagonal():
             assert m[i, j] == pytest.approx(linking_number(curves[i], curves[j]), abs=1e-14)
     stacked = np.stack([random_walk(rng, 9) for _ in range(4)])
     assert linking_matrix(stacked) == pytest.approx(linking_matrix(list(stacked)), abs=1e-14)
+
+
+def _both_routes(a, b):
+    """(cell sum, crossing route or None) for one pair: the two exact ways of summing eq. 1."""
+    from wormenv.topology import linking as lk
+    ux, uy, uz, bt, acc, u, half = lk._workspace(max(len(a), len(b), 3))
+    value, ok = lk._fast_gauss_sum(a, b, lk._DIRECTIONS, u, half, uz, bt, ux, uy)
+    lk._unit_grid(a, b, ux, uy, uz, bt)
+    cells = -lk._grid_half_angles(ux, uy, uz, len(a), len(b), False, acc) / lk._TWO_PI
+    return cells, (value if ok else None)
+
+
+def test_crossing_route_equals_the_cell_sum():
+    # long curves go through the boundary fan + projected crossing count; it must agree with
+    # the plain cell sum, integer part included, on open, closed and worm-like pairs
+    rng = np.random.default_rng(9)
+    taken = 0
+    for k in range(150):
+        if k % 3 == 0:
+            a, b = random_walk(rng, 20), random_walk(rng, 25, start=rng.normal(size=3))
+        elif k % 3 == 1:
+            a, b = random_walk(rng, 25), random_walk(rng, 25)
+            a, b = closed(a - a.mean(0)), closed(b - b.mean(0))
+        else:
+            s = np.linspace(0.0, 40.0, 42)
+            a = np.stack([s, 3 * np.sin(s / 7 + k), 1 + 0.8 * np.sin(s / 5)], 1)
+            a = a + 0.3 * rng.normal(size=a.shape)
+            b = a + 1.5 * rng.normal(size=3) + 0.3 * rng.normal(size=a.shape)
+        cells, fast = _both_routes(a, b)
+        if fast is not None:
+            taken += 1
+            assert fast == pytest.approx(cells, abs=1e-12)
+    assert taken >= 140
+
+
+def test_crossing_route_declines_degenerate_pairs():
+    # repeated points (zero-length segments) and curves on a lattice that touch or cross make
+    # the crossing count untrustworthy: the route must hand them back to the cell sum
+    rng = np.random.default_rng(10)
+    a = random_walk(rng, 15)
+    a_rep = np.insert(a, 5, a[5], axis=0)
+    assert _both_routes(a_rep, random_walk(rng, 12))[1] is None
+    grid_a = np.array([[x, y, 0.0] for x in range(4) for y in range(4)])
+    grid_b = grid_a[::-1] + np.array([0.0, 0.0, 0.0])
+    assert _both_routes(grid_a, grid_b)[1] is None

@@ -247,17 +247,199 @@ def _grid_half_angles(ux, uy, uz, na, nb, self_pairs, acc):
     return total
 
 
+# --- a faster exact route for long curves: boundary fan plus a projected crossing count ------
+#
+# The cells' solid angles sum to the signed area that the map (s, sigma) -> u(s, sigma) covers.
+# Fanning every cell from a fixed direction q instead of from a corner telescopes: the interior
+# edges cancel and the sum becomes the fan over the boundary of the grid only (2(n+m) triangles),
+# plus 4 pi times the degree of the map at -q, an integer: the signed number of points where
+# b(sigma) - a(s) points along -q, i.e. crossings of the two curves projected along q with a in
+# front. That count costs a few sign tests per segment pair and no square roots or atan2.
+# The route is taken only when it is well conditioned: -q away from the boundary's image
+# (every fan triangle keeps |D| + |N| >= _FAN_MARGIN) and no projected vertex nearly on a
+# projected segment's line, nor a crossing nearly at a 3D intersection; otherwise, and for
+# short curves, the cell sum above is used.
+
+def _directions(k: int = 8) -> np.ndarray:
+    """k well-spread unit directions q (a Fibonacci lattice, tilted off every lattice axis) and
+    an orthonormal frame (e1, e2) with e1 x e2 = q for each: rows (q, e1, e2)."""
+    i = np.arange(k) + 0.5
+    z = 1.0 - 2.0 * i / k
+    phi = np.pi * (3.0 - np.sqrt(5.0)) * i + 0.6180339887498949
+    q = np.stack([np.sqrt(1 - z * z) * np.cos(phi), np.sqrt(1 - z * z) * np.sin(phi), z], 1)
+    tilt = np.array([0.3090169943749474, 0.5877852522924731, 0.7463904912524094])
+    q = q + 0.1 * tilt
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    ref = np.where(np.abs(q[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = np.cross(q, ref)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(q, e1)
+    return np.ascontiguousarray(np.concatenate([q, e1, e2], axis=1))
+
+
+_DIRECTIONS = _directions()
+_FAN_MARGIN = 1e-3          # fan triangles with |D| + |N| below this lose over 1e-13
+_DEGENERATE = 1e-10         # relative size of "nearly on the line" and "nearly intersecting"
+_FAST_MIN_CELLS = 100       # below this many segment pairs the cell sum is as fast
+
+
+@njit(cache=True)
+def _boundary_units(a, b, u):
+    """Unit vectors b_j - a_i around the grid's boundary, in the cells' orientation (row 0 by
+    increasing j, column m down, row n back, column 0 up), closed; returns their number."""
+    n = a.shape[0] - 1
+    m = b.shape[0] - 1
+    k = 0
+    for j in range(m + 1):
+        for d in range(3):
+            u[k, d] = b[j, d] - a[0, d]
+        k += 1
+    for i in range(1, n + 1):
+        for d in range(3):
+            u[k, d] = b[m, d] - a[i, d]
+        k += 1
+    for j in range(m - 1, -1, -1):
+        for d in range(3):
+            u[k, d] = b[j, d] - a[n, d]
+        k += 1
+    for i in range(n - 1, -1, -1):
+        for d in range(3):
+            u[k, d] = b[0, d] - a[i, d]
+        k += 1
+    for t in range(k):
+        r2 = u[t, 0] * u[t, 0] + u[t, 1] * u[t, 1] + u[t, 2] * u[t, 2]
+        inv = 1.0 / np.sqrt(r2) if r2 > 1e-300 else 0.0
+        u[t, 0] *= inv
+        u[t, 1] *= inv
+        u[t, 2] *= inv
+    return k
+
+
+@njit(cache=True)
+def _fan_half_angles(u, k, qx, qy, qz, half):
+    """Sum over boundary edges of the half-angle of the triangle (q, u_t, u_t+1), and how many
+    of those triangles are ill conditioned (|D| + |N| < _FAN_MARGIN)."""
+    poor = 0
+    one = np.uint64(1)
+    for t in range(k - 1):
+        w = np.uint64(t) + one                 # unsigned: no negative-index test (vectorises)
+        vx = u[t, 0]
+        vy = u[t, 1]
+        vz = u[t, 2]
+        wx = u[w, 0]
+        wy = u[w, 1]
+        wz = u[w, 2]
+        nn = qx * (vy * wz - vz * wy) + qy * (vz * wx - vx * wz) + qz * (vx * wy - vy * wx)
+        dd = 1.0 + (qx * vx + qy * vy + qz * vz) + (qx * wx + qy * wy + qz * wz) \
+            + (vx * wx + vy * wy + vz * wz)
+        poor += abs(dd) + abs(nn) < _FAN_MARGIN
+        half[t] = _atan2(nn, dd)
+    total = 0.0
+    for t in range(k - 1):
+        total += half[t]
+    return total, poor
+
+
+@njit(cache=True)
+def _project(a, frame, p):
+    """Rows of p: coordinates of a's vertices along e1, e2 and q."""
+    for i in range(a.shape[0]):
+        p[0, i] = a[i, 0] * frame[3] + a[i, 1] * frame[4] + a[i, 2] * frame[5]
+        p[1, i] = a[i, 0] * frame[6] + a[i, 1] * frame[7] + a[i, 2] * frame[8]
+        p[2, i] = a[i, 0] * frame[0] + a[i, 1] * frame[1] + a[i, 2] * frame[2]
+
+
+@njit(cache=True)
+def _crossing_degree(pa, pb, na, nb, tol, ob, oa):
+    """Signed count of crossings of the projected curves with a in front (a . q > b . q), and
+    the number of near-degenerate tests (a vertex within tol of a projected segment's line, or
+    a crossing within tol of a 3D intersection), which make the count untrustworthy."""
+    n = na - 1
+    m = nb - 1
+    # ob[i, j]: side of P_i of the line Q_j Q_j+1; oa[i, j]: side of Q_j of the line P_i P_i+1
+    # (shared by neighbouring cells, so a crossing at a shared vertex is counted once)
+    flagged = 0
+    for i in range(na):
+        for j in range(m):
+            dqx = pb[0, j + 1] - pb[0, j]
+            dqy = pb[1, j + 1] - pb[1, j]
+            o = dqx * (pa[1, i] - pb[1, j]) - dqy * (pa[0, i] - pb[0, j])
+            ob[i, j] = o
+            flagged += abs(o) <= tol * (abs(dqx) + abs(dqy))
+    for i in range(n):
+        for j in range(nb):
+            dpx = pa[0, i + 1] - pa[0, i]
+            dpy = pa[1, i + 1] - pa[1, i]
+            o = dpx * (pb[1, j] - pa[1, i]) - dpy * (pb[0, j] - pa[0, i])
+            oa[i, j] = o
+            flagged += abs(o) <= tol * (abs(dpx) + abs(dpy))
+    degree = 0
+    one = np.uint64(1)
+    for i in range(n):
+        dza = pa[2, i + 1] - pa[2, i]
+        for jj in range(m):
+            j = np.uint64(jj)                   # unsigned: no negative-index test (vectorises)
+            jn = j + one
+            o0 = ob[i, j]
+            o1 = ob[i + 1, j]
+            r0 = oa[i, j]
+            r1 = oa[i, jn]
+            hit = ((o0 >= 0.0) != (o1 >= 0.0)) & ((r0 >= 0.0) != (r1 >= 0.0))
+            d1 = o0 - o1
+            d2 = r0 - r1
+            # depth t = (a - b) . q at the crossing, times d1 d2 (no division)
+            tdd = (pa[2, i] - pb[2, j]) * d1 * d2 + o0 * dza * d2 - r0 * (pb[2, jn] - pb[2, j]) * d1
+            front = tdd * d1 * d2 > 0.0
+            near = abs(tdd) <= tol * abs(d1 * d2)
+            degree += (1 if d1 > 0.0 else -1) if hit & front else 0
+            flagged += hit & near
+    return degree, flagged
+
+
+@njit(cache=True)
+def _fast_gauss_sum(a, b, directions, u, half, pa, pb, ob, oa):
+    """Eq. 1 by the boundary fan and the crossing degree; (value, True), or (0, False) when no
+    direction is well conditioned (then the caller sums the cells)."""
+    k = _boundary_units(a, b, u)
+    scale = 0.0
+    for i in range(a.shape[0]):
+        for d in range(3):
+            scale = max(scale, abs(a[i, d]))
+    for j in range(b.shape[0]):
+        for d in range(3):
+            scale = max(scale, abs(b[j, d]))
+    tol = _DEGENERATE * scale
+    for c in range(directions.shape[0]):
+        frame = directions[c]
+        total, poor = _fan_half_angles(u, k, frame[0], frame[1], frame[2], half)
+        if poor:
+            continue
+        _project(a, frame, pa)
+        _project(b, frame, pb)
+        degree, flagged = _crossing_degree(pa, pb, a.shape[0], b.shape[0], tol, ob, oa)
+        if flagged:
+            continue
+        return -total / _TWO_PI + degree, True
+    return 0.0, False
+
+
 @njit(cache=True)
 def _workspace(nmax):
     return (np.empty((nmax, nmax)), np.empty((nmax, nmax)), np.empty((nmax, nmax)),
-            np.empty((3, nmax)), np.empty(nmax))
+            np.empty((3, nmax)), np.empty(nmax), np.empty((4 * nmax + 1, 3)),
+            np.empty(4 * nmax + 1))
 
 
 @njit(cache=True)
-def _gauss_sum(a, b, self_pairs, ux, uy, uz, bt, acc):
+def _gauss_sum(a, b, self_pairs, ux, uy, uz, bt, acc, u, half):
     """Eq. 1 for the polylines a and b (b is a when ``self_pairs``: the writhe)."""
     na = a.shape[0]
     nb = b.shape[0]
+    if not self_pairs and (na - 1) * (nb - 1) >= _FAST_MIN_CELLS:
+        # the grids double as the crossing route's buffers
+        value, ok = _fast_gauss_sum(a, b, _DIRECTIONS, u, half, uz, bt, ux, uy)
+        if ok:
+            return value
     _unit_grid(a, b, ux, uy, uz, bt)
     # the triangles above are oriented opposite to eq. 1's integrand, hence the minus sign;
     # the writhe counts each unordered pair twice, as the double integral does
@@ -268,15 +450,15 @@ def _gauss_sum(a, b, self_pairs, ux, uy, uz, bt, acc):
 @njit(cache=True)
 def _link_pairs(flat, offsets, pairs, out):
     """Lk of the packed curves for each row (i, j) of ``pairs`` (the writhe when i == j)."""
-    nmax = 2
+    nmax = 3
     for k in range(offsets.shape[0] - 1):
         nmax = max(nmax, offsets[k + 1] - offsets[k])
-    ux, uy, uz, bt, acc = _workspace(nmax)
+    ux, uy, uz, bt, acc, u, half = _workspace(nmax)
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
         out[p] = _gauss_sum(flat[offsets[i]:offsets[i + 1]], flat[offsets[j]:offsets[j + 1]],
-                            i == j, ux, uy, uz, bt, acc)
+                            i == j, ux, uy, uz, bt, acc, u, half)
 
 
 # one compiled entry point serves single pairs too (each numba entry point costs seconds of
