@@ -286,32 +286,33 @@ _FAST_MIN_CELLS = 100       # below this many segment pairs the cell sum is as f
 @njit(cache=True)
 def _boundary_units(a, b, u):
     """Unit vectors b_j - a_i around the grid's boundary, in the cells' orientation (row 0 by
-    increasing j, column m down, row n back, column 0 up), closed; returns their number."""
+    increasing j, column m down, row n back, column 0 up), closed, into the columns of the
+    (3, K) array u; returns their number."""
     n = a.shape[0] - 1
     m = b.shape[0] - 1
     k = 0
     for j in range(m + 1):
         for d in range(3):
-            u[k, d] = b[j, d] - a[0, d]
+            u[d, k] = b[j, d] - a[0, d]
         k += 1
     for i in range(1, n + 1):
         for d in range(3):
-            u[k, d] = b[m, d] - a[i, d]
+            u[d, k] = b[m, d] - a[i, d]
         k += 1
     for j in range(m - 1, -1, -1):
         for d in range(3):
-            u[k, d] = b[j, d] - a[n, d]
+            u[d, k] = b[j, d] - a[n, d]
         k += 1
     for i in range(n - 1, -1, -1):
         for d in range(3):
-            u[k, d] = b[0, d] - a[i, d]
+            u[d, k] = b[0, d] - a[i, d]
         k += 1
     for t in range(k):
-        r2 = u[t, 0] * u[t, 0] + u[t, 1] * u[t, 1] + u[t, 2] * u[t, 2]
+        r2 = u[0, t] * u[0, t] + u[1, t] * u[1, t] + u[2, t] * u[2, t]
         inv = 1.0 / np.sqrt(r2) if r2 > 1e-300 else 0.0
-        u[t, 0] *= inv
-        u[t, 1] *= inv
-        u[t, 2] *= inv
+        u[0, t] *= inv
+        u[1, t] *= inv
+        u[2, t] *= inv
     return k
 
 
@@ -323,12 +324,12 @@ def _fan_half_angles(u, k, qx, qy, qz, half):
     one = np.uint64(1)
     for t in range(k - 1):
         w = np.uint64(t) + one                 # unsigned: no negative-index test (vectorises)
-        vx = u[t, 0]
-        vy = u[t, 1]
-        vz = u[t, 2]
-        wx = u[w, 0]
-        wy = u[w, 1]
-        wz = u[w, 2]
+        vx = u[0, t]
+        vy = u[1, t]
+        vz = u[2, t]
+        wx = u[0, w]
+        wy = u[1, w]
+        wz = u[2, w]
         nn = qx * (vy * wz - vz * wy) + qy * (vz * wx - vx * wz) + qz * (vx * wy - vy * wx)
         dd = 1.0 + (qx * vx + qy * vy + qz * vz) + (qx * wx + qy * wy + qz * wz) \
             + (vx * wx + vy * wy + vz * wz)
@@ -426,7 +427,7 @@ def _fast_gauss_sum(a, b, directions, u, half, pa, pb, ob, oa):
 @njit(cache=True)
 def _workspace(nmax):
     return (np.empty((nmax, nmax)), np.empty((nmax, nmax)), np.empty((nmax, nmax)),
-            np.empty((3, nmax)), np.empty(nmax), np.empty((4 * nmax + 1, 3)),
+            np.empty((3, nmax)), np.empty(nmax), np.empty((3, 4 * nmax + 1)),
             np.empty(4 * nmax + 1))
 
 
