@@ -474,9 +474,11 @@ def linking_number(a, b) -> float:
     Exact for polylines (a sum of segment-pair solid angles); symmetric in a and b. For closed
     curves pass each with its first point repeated at the end: the result is then an integer.
 
-    Accuracy: rounding errors stay near 1e-16 per segment pair unless a segment of length L
-    passes within d << L of a vertex of the other curve, where they grow like 1e-16 (L/d)^2
-    (1e-11 at L/d = 1000): the two triangles of such a pair span nearly antipodal directions.
+    Accuracy: the cell sum's rounding errors stay near 1e-16 per segment pair unless a segment
+    of length L passes within d << L of a vertex of the other curve, where they grow like
+    1e-16 (L/d)^2 (1e-11 at L/d = 1000): the two triangles of such a pair span nearly antipodal
+    directions. The crossing route (long curves) keeps each of its 2(n+m) boundary terms
+    within about 1e-13 by its choice of direction.
 
     >>> import numpy as np
     >>> t = np.linspace(0, 2 * np.pi, 41)
