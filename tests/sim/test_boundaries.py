@@ -106,3 +106,53 @@ def test_dish_needs_a_radius_and_worms_inside_it():
         Simulator(preset("paper-slow"), x0, scene="dish")
     with pytest.raises(ValueError, match="outside the dish"):
         Simulator(preset("paper-slow"), x0, scene=Scene("dish", dish_radius=30.0))
+
+
+# --- periodic box -------------------------------------------------------------------------------
+def _pair_across(box, gap, shift_x):
+    """Two parallel worms along y, ``gap`` apart in x; worm 1 shifted by ``shift_x``."""
+    worm = preset("paper-slow").worm
+    s = np.linspace(2.0, 2.0 + worm.length, worm.n_vertices)
+    x = np.zeros((2, worm.n_vertices, 3))
+    x[:, :, 1] = s
+    x[:, :, 2] = 10.0
+    x[0, :, 0] = box[0] - 0.5 * gap
+    x[1, :, 0] = 0.5 * gap + shift_x
+    return x
+
+
+@pytest.mark.parametrize("model", ["paper", "segment"])
+def test_periodic_contact_through_a_face_equals_free_contact(model):
+    from wormenv.sim import Fidelity
+
+    box = (50.0, 50.0, 50.0)
+    fid = Fidelity(noise=False, contact_model=model, dt_factor=0.5)
+    params = preset("paper-slow", drive__force=0.0, drive__force_noise=0.0)
+    across = Simulator(params, _pair_across(box, 1.2, 0.0), scene=Scene("periodic", box=box),
+                       fidelity=fid, seed=0)
+    inside = Simulator(params, _pair_across(box, 1.2, box[0]), scene="free", fidelity=fid,
+                       seed=0)
+    e_across, e_inside = across.energy(), inside.energy()
+    assert e_inside["link_contact"] > 0
+    assert e_across["link_contact"] == pytest.approx(e_inside["link_contact"], rel=1e-12)
+    f_across, f_inside = np.zeros((2, 42, 3)), np.zeros((2, 42, 3))
+    across._compute_forces(across._x, f_across, None)
+    inside._compute_forces(inside._x, f_inside, None)
+    np.testing.assert_allclose(f_across, f_inside, rtol=1e-10, atol=1e-12)
+    # and they push each other apart through the face, with momentum conserved
+    across.step(200)
+    x = across.positions
+    gap = (x[1, :, 0].mean() - x[0, :, 0].mean()) % box[0]
+    assert gap > 1.25
+    np.testing.assert_allclose(across.velocities.sum(axis=(0, 1)), 0.0, atol=1e-9)
+
+
+def test_periodic_box_must_hold_a_worm():
+    from wormenv.sim import Fidelity
+
+    x = _pair_across((30.0, 30.0, 30.0), 2.0, 0.0)
+    with pytest.raises(ValueError, match="box"):
+        Simulator(preset("paper-slow"), x, scene=Scene("periodic", box=(30.0, 30.0, 30.0)))
+    # without contact any box will do
+    Simulator(preset("paper-slow"), x, scene=Scene("periodic", box=(30.0, 30.0, 30.0)),
+              fidelity=Fidelity(contact_model="none"))

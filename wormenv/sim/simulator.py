@@ -180,10 +180,17 @@ class Simulator:
                              f"{self.dt_bound:.4g} s of the explicit position update "
                              f"(stretching EA/l0, {self.link_model} contact K, wall stiffness);"
                              f" use dt <= {self.dt_bound:.4g} (Fidelity.dt_factor)")
-        if s.kind == "periodic" and self.link_model != "none":
-            raise ValueError("scene 'periodic': contact across the box faces needs a periodic "
-                             "pair search, which wormenv.sim.grid does not offer yet; use "
-                             "Fidelity(contact_model='none') or scene 'free'")
+        self._box = np.zeros(3)
+        self._images = np.zeros((0, 2), dtype=np.int64)
+        if s.kind == "periodic":
+            # images one box away must cover every contact: a side at least a worm plus two
+            # contact ranges (with skin and a link) long
+            reach = worm.length + 2.0 * (2.0 * worm.link_contact_radius + SKIN_FRACTION
+                                         * worm.radius + self.rest_length)
+            if (self.link_model != "none" or self.vertex_contact_on) and min(s.box) < reach:
+                raise ValueError(f"box sides must be at least {reach:.4g} mm (a worm plus two "
+                                 f"contact ranges) for contact through the faces, got {s.box}")
+            self._box = np.array(s.box, dtype=np.float64)
         self.dissipation = it.Dissipation(worm, self.n_vertices, self.rest_length, self.dt)
         # the retry of a failed step in substeps (see _run_block)
         self.sub_dissipation = it.Dissipation(worm, self.n_vertices, self.rest_length,
@@ -301,16 +308,33 @@ class Simulator:
 
     # ------------------------------------------------------------------ pair lists
     def _rebuild_pairs(self, x):
-        """Verlet pair lists at ``x``: every pair within the contact range plus the skin."""
+        """Verlet pair lists at ``x``: every pair within the contact range plus the skin.
+
+        In a periodic box ``x`` is first wrapped (whole worms) and the image table rebuilt.
+        """
+        longest = float(np.linalg.norm(np.diff(x, axis=1), axis=-1).max())
+        cutoff = gr.link_cutoff(self.h_link, longest, self.link_model, self.skin) \
+            if self.link_model != "none" else 0.0
+        xs = x
+        periodic = self.scene.kind == "periodic"
+        if periodic:
+            _wrap_worms(x, self._box)
+            self._images = _image_table(x, self._box,
+                                        max(cutoff, 2.0 * self.h_vertex + self.skin))
+            xs = _extend(x, self._images, self._box)
         self._x_ref[:] = x
         if self.link_model == "none":
             self._link_pairs = np.zeros((0, 4), dtype=np.int64)
         else:
-            longest = float(np.linalg.norm(np.diff(x, axis=1), axis=-1).max())
-            cutoff = gr.link_cutoff(self.h_link, longest, self.link_model, self.skin)
-            self._link_pairs = gr.link_pairs(x, cutoff, 0.0, self.link_exclude)
+            self._link_pairs = gr.link_pairs(xs, cutoff, 0.0, self.link_exclude)
+            if periodic:
+                self._link_pairs = _keep_physical_pairs(self._link_pairs, self._images,
+                                                        self.n_worms)
         if self.vertex_contact_on:
-            self._vertex_pairs = gr.vertex_pairs(x, 2.0 * self.h_vertex + self.skin, 0.0)
+            self._vertex_pairs = gr.vertex_pairs(xs, 2.0 * self.h_vertex + self.skin, 0.0)
+            if periodic:
+                self._vertex_pairs = _keep_physical_pairs(self._vertex_pairs, self._images,
+                                                          self.n_worms)
         else:
             self._vertex_pairs = np.zeros((0, 4), dtype=np.int64)
 
@@ -322,14 +346,15 @@ class Simulator:
         e["stretching"] = el.stretching_forces(x, self.rest_length, worm.stretching_stiffness,
                                                forces)
         e["bending"] = el.bending_forces(x, self.rest_length, worm.bending_stiffness, forces)
-        if self.link_model != "none":
-            kernel = (ct.paper_link_contact if self.link_model == "paper"
-                      else ct.segment_link_contact)
-            e["link_contact"] = kernel(x, self._link_pairs, self.K, self.h_link,
-                                       worm.contact_stiffening, forces)
-        if self.vertex_contact_on:
-            e["vertex_contact"] = ct.vertex_contact(
-                x, self._vertex_pairs, self.K, self.h_vertex, worm.contact_stiffening, forces)
+        if self.link_model != "none" or self.vertex_contact_on:
+            out = np.zeros(len(ENERGY_TERMS))
+            _contact_at(x, forces, out, self.K, worm.contact_stiffening, self.h_link,
+                        self.h_vertex, _LINK_MODELS[self.link_model], self.vertex_contact_on,
+                        self._link_pairs, self._vertex_pairs, self._images, self._box)
+            if self.link_model != "none":
+                e["link_contact"] = float(out[2])
+            if self.vertex_contact_on:
+                e["vertex_contact"] = float(out[3])
         if self.scene.kind == "dish" and self.soft_walls:
             if self.scene.has_floor:
                 e["floor"] = bd.floor_forces(x, worm.radius, self.wall_stiffness, forces)
@@ -398,10 +423,10 @@ class Simulator:
             MAX_STEP_FRACTION * worm.radius,
             self.twist_on, tuple(self._tw_state), self._tw_scratch, self._tw_const,
             self._n_twist_normals, self.fidelity.substeps, ds.c_prime, ds.inv_denom, ds.diag,
-            ds.off, self._sub_friction_scale)
+            ds.off, self._sub_friction_scale, self._images, self._box)
         (done, status, self._cursor, self._x, self._v, self._a, self._x_new,
          self._v_new, self._a_new, self._link_pairs, self._vertex_pairs,
-         self.solver.last_iterations, tw_state, retried) = out
+         self.solver.last_iterations, tw_state, retried, self._images) = out
         self._tw_state = list(tw_state)
         self.substepped += retried
         self._steps += done
@@ -559,7 +584,7 @@ class Simulator:
         d = self.drive.state()
         np.savez(path, header=json.dumps(_plain(header)), x=self._x, v=self._v, a=self._a,
                  normals=self._normals, uniforms=self._uniforms, link_pairs=self._link_pairs,
-                 x_ref=self._x_ref, **{f"twist_{i}": a for i, a in enumerate(self._tw_state)},
+                 x_ref=self._x_ref, images=self._images, **{f"twist_{i}": a for i, a in enumerate(self._tw_state)},
                  vertex_pairs=self._vertex_pairs, **{f"drive_{k}": v for k, v in d.items()})
         return path
 
@@ -593,6 +618,7 @@ class Simulator:
         sim._cursor = int(header["cursor"])
         sim.substepped = int(header.get("substepped", 0))
         sim._x_ref = np.ascontiguousarray(arrays["x_ref"])
+        sim._images = np.ascontiguousarray(arrays["images"], dtype=np.int64)
         sim._tw_state = [np.ascontiguousarray(arrays[f"twist_{i}"]) for i in range(12)]
         sim._link_pairs = np.ascontiguousarray(arrays["link_pairs"], dtype=np.int64)
         sim._vertex_pairs = np.ascontiguousarray(arrays["vertex_pairs"], dtype=np.int64)
@@ -638,21 +664,142 @@ def _two_largest_moves(x, y):
     return math.sqrt(first) + math.sqrt(second)
 
 
+# --- periodic box: contact with the images of the worms ------------------------------------------
+# A periodic scene keeps every worm's centre of mass in the box [0, L)^3 (whole worms are moved
+# by lattice vectors when the pair lists are rebuilt) and lists, for each worm, the images
+# w + s L (s in {-1, 0, 1}^3 minus 0, numbered 0..26 with 13 the identity) that reach within the
+# contact cutoff of the originals. The contact kernels then run unchanged on the originals
+# followed by their images; each physical pair is kept once (original of lower index first,
+# a worm against its own image only for s > 0) and forces on images go to their originals.
+@njit(cache=True)
+def _wrap_worms(x, box):
+    for w in range(x.shape[0]):
+        for c in range(3):
+            com = 0.0
+            for k in range(x.shape[1]):
+                com += x[w, k, c]
+            shift = math.floor(com / x.shape[1] / box[c]) * box[c]
+            if shift != 0.0:
+                for k in range(x.shape[1]):
+                    x[w, k, c] -= shift
+
+
+@njit(cache=True)
+def _image_table(x, box, cutoff):
+    """(G, 2) int64 [owner, shift id] of the images within ``cutoff`` of the originals' extent."""
+    n_worms = x.shape[0]
+    lo = np.empty((n_worms, 3))
+    hi = np.empty((n_worms, 3))
+    all_lo = np.full(3, np.inf)
+    all_hi = np.full(3, -np.inf)
+    for w in range(n_worms):
+        for c in range(3):
+            lo[w, c] = x[w, :, c].min()
+            hi[w, c] = x[w, :, c].max()
+            all_lo[c] = min(all_lo[c], lo[w, c])
+            all_hi[c] = max(all_hi[c], hi[w, c])
+    out = np.empty((26 * n_worms, 2), dtype=np.int64)
+    count = 0
+    for w in range(n_worms):
+        for sid in range(27):
+            if sid == 13:
+                continue
+            near = True
+            for c in range(3):
+                sc = (sid // (9 if c == 0 else (3 if c == 1 else 1))) % 3 - 1
+                if lo[w, c] + sc * box[c] > all_hi[c] + cutoff or \
+                        hi[w, c] + sc * box[c] < all_lo[c] - cutoff:
+                    near = False
+            if near:
+                out[count, 0] = w
+                out[count, 1] = sid
+                count += 1
+    return out[:count].copy()
+
+
+@njit(cache=True)
+def _extend(x, images, box):
+    """The originals followed by their images, (N + G, n, 3)."""
+    n_worms, n = x.shape[0], x.shape[1]
+    ext = np.empty((n_worms + images.shape[0], n, 3))
+    ext[:n_worms] = x
+    for g in range(images.shape[0]):
+        w, sid = images[g, 0], images[g, 1]
+        s0 = (sid // 9) % 3 - 1
+        s1 = (sid // 3) % 3 - 1
+        s2 = sid % 3 - 1
+        for k in range(n):
+            ext[n_worms + g, k, 0] = x[w, k, 0] + s0 * box[0]
+            ext[n_worms + g, k, 1] = x[w, k, 1] + s1 * box[1]
+            ext[n_worms + g, k, 2] = x[w, k, 2] + s2 * box[2]
+    return ext
+
+
+@njit(cache=True)
+def _keep_physical_pairs(pairs, images, n_worms):
+    """Each physical pair once: original-original, or original a with an image of b >= a (an
+    image of a itself only for shift ids > 13); image-image pairs dropped."""
+    keep = np.zeros(pairs.shape[0], dtype=np.bool_)
+    for q in range(pairs.shape[0]):
+        a, b = pairs[q, 0], pairs[q, 2]
+        if a >= n_worms:
+            continue
+        if b < n_worms:
+            keep[q] = True
+        else:
+            owner, sid = images[b - n_worms, 0], images[b - n_worms, 1]
+            keep[q] = owner > a or (owner == a and sid > 13)
+    return pairs[keep].copy()
+
+
+@njit(cache=True)
+def _fold_images(ext_forces, images, forces):
+    n_worms = forces.shape[0]
+    forces += ext_forces[:n_worms]
+    for g in range(images.shape[0]):
+        forces[images[g, 0]] += ext_forces[n_worms + g]
+
+
+@njit(cache=True)
+def _owners_of_flat(flat, images, n_worms, n):
+    for i in range(flat.shape[0]):
+        w = flat[i] // n
+        if w >= n_worms:
+            flat[i] = images[w - n_worms, 0] * n + flat[i] % n
+
+
+@njit(cache=True)
+def _contact_at(x, forces, energies, K, p0, h_link, h_vertex, link_model, vertex_on,
+                link_pairs, vertex_pairs, images, box):
+    """Link and vertex contact at ``x`` into ``forces``, through the images in a periodic box."""
+    periodic = box[0] > 0.0
+    if periodic and (link_model != 0 or vertex_on):
+        xc = _extend(x, images, box)
+        fc = np.zeros_like(xc)
+    else:
+        xc = x
+        fc = forces
+    if link_model == 1:
+        energies[2] = ct.paper_link_contact(xc, link_pairs, K, h_link, p0, fc)
+    elif link_model == 2:
+        energies[2] = ct.segment_link_contact(xc, link_pairs, K, h_link, p0, fc)
+    if vertex_on:
+        energies[3] = ct.vertex_contact(xc, vertex_pairs, K, h_vertex, p0, fc)
+    if periodic and (link_model != 0 or vertex_on):
+        _fold_images(fc, images, forces)
+
+
 @njit(cache=True)
 def _forces_at(x, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
                link_model, vertex_on, link_pairs, vertex_pairs, wall_mode, floor_on,
-               dish_radius, k_wall):
+               dish_radius, k_wall, images, box):
     """Zero ``forces`` and add every conservative force at ``x``; energies into ``energies``."""
     forces[:] = 0.0
     energies[:] = 0.0
     energies[0] = el.stretching_forces(x, rest_length, EA, forces)
     energies[1] = el.bending_forces(x, rest_length, EbI, forces)
-    if link_model == 1:
-        energies[2] = ct.paper_link_contact(x, link_pairs, K, h_link, p0, forces)
-    elif link_model == 2:
-        energies[2] = ct.segment_link_contact(x, link_pairs, K, h_link, p0, forces)
-    if vertex_on:
-        energies[3] = ct.vertex_contact(x, vertex_pairs, K, h_vertex, p0, forces)
+    _contact_at(x, forces, energies, K, p0, h_link, h_vertex, link_model, vertex_on,
+                link_pairs, vertex_pairs, images, box)
     if wall_mode == 1:
         if floor_on:
             energies[4] = bd.floor_forces(x, h, k_wall, forces)
@@ -667,18 +814,21 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
              mass, rhs, work, pdiag, scratch, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
              link_model, vertex_on, skin, link_exclude, wall_mode, floor_on, dish_radius,
              k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force,
-             head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on):
+             head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on,
+             images, box):
     """One step of length ``dt`` from (x, v, a) into the buffers (xb, vb, ab), twist likewise.
 
-    Returns (status, link pairs, vertex pairs, rebuilt, CG iterations); the state arrays are
-    only read. Status 1: a vertex would move more than ``max_move``; 2: non-finite velocity.
+    Returns (status, link pairs, vertex pairs, images, rebuilt, CG iterations); the state
+    arrays are only read. Status 1: a vertex would move more than ``max_move``; 2: non-finite
+    velocity.
     """
     n_worms, n = x.shape[0], x.shape[1]
-    new_link, new_vertex = link_pairs, vertex_pairs
+    new_link, new_vertex, new_images = link_pairs, vertex_pairs, images
+    periodic = box[0] > 0.0
     # 1. positions
     step_move = it.advance_positions(x, v, a, dt, xb)
     if not step_move <= max_move:
-        return 1, new_link, new_vertex, False, 0
+        return 1, new_link, new_vertex, new_images, False, 0
     if wall_mode == 2:
         if floor_on:
             bd.project_floor(xb, h, 0.1)
@@ -687,17 +837,26 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
     # the last rebuild
     rebuilt = _two_largest_moves(xb, x_ref) > skin
     if rebuilt:
+        cutoff = 2.0 * h_link + skin
+        if link_model == 2:
+            cutoff += _longest_edge(xb)
+        xs = xb
+        if periodic:
+            _wrap_worms(xb, box)
+            new_images = _image_table(xb, box, max(cutoff, 2.0 * h_vertex + skin))
+            xs = _extend(xb, new_images, box)
         if link_model != 0:
-            cutoff = 2.0 * h_link + skin
-            if link_model == 2:
-                cutoff += _longest_edge(xb)
-            new_link = gr.link_pairs(xb, cutoff, 0.0, link_exclude)
+            new_link = gr.link_pairs(xs, cutoff, 0.0, link_exclude)
+            if periodic:
+                new_link = _keep_physical_pairs(new_link, new_images, n_worms)
         if vertex_on:
-            new_vertex = gr.vertex_pairs(xb, 2.0 * h_vertex + skin, 0.0, 1)
+            new_vertex = gr.vertex_pairs(xs, 2.0 * h_vertex + skin, 0.0, 1)
+            if periodic:
+                new_vertex = _keep_physical_pairs(new_vertex, new_images, n_worms)
     # 2. forces at the new positions
     _forces_at(xb, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
                link_model, vertex_on, new_link, new_vertex, wall_mode, floor_on,
-               dish_radius, k_wall)
+               dish_radius, k_wall, new_images, box)
     if twist_on:
         # frames carried to x' by parallel transport in time (into the buffers, so that a
         # failed step leaves the old ones), then the twist energy at (x', theta')
@@ -709,7 +868,7 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
         torques[:] = 0.0
         energies[6] = tw.twist_forces(xb, tw_theta_b, ref_twist_b, rest_length, tw_const[3],
                                       forces, torques)
-        if tw_const[5] > 0.0:
+        if tw_const[5] > 0.0 and not periodic:
             twist_friction_torques(xb, v, new_link, h_link, tw_const[5], torques)
         if n_twist > 0:
             base_tw = n_force + 5 * n_worms
@@ -722,7 +881,13 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
     # 3. the implicit velocity
     it.velocity_rhs(mass, v, a, forces, dt, rhs)
     if friction_on:
-        fa, fb, coef = friction_pairs(xb, new_link, h_link, rest_length)
+        if periodic:
+            fa, fb, coef = friction_pairs(_extend(xb, new_images, box), new_link, h_link,
+                                          rest_length)
+            _owners_of_flat(fa, new_images, n_worms, n)
+            _owners_of_flat(fb, new_images, n_worms, n)
+        else:
+            fa, fb, coef = friction_pairs(xb, new_link, h_link, rest_length)
     else:
         fa = np.zeros(0, dtype=np.int64)
         fb = fa
@@ -739,14 +904,14 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
         iters = it.pcg_solve(diag0, off, fa, fb, coef, friction_scale, rhs, vb, tol,
                              sweeps if fixed else max_iter, fixed, work, pdiag, scratch)
     if not it.finish_step(vb, v, a, dt, ab):
-        return 2, new_link, new_vertex, rebuilt, iters
+        return 2, new_link, new_vertex, new_images, rebuilt, iters
     if twist_on:
         tw_diag, tw_off, tw_rhs = tw_scratch[1], tw_scratch[2], tw_scratch[3]
         it.twist_velocity_solve(xb, omega, alpha_w, torques, tw_const[0], tw_const[1],
                                 tw_const[2], dt, omega_b, tw_diag, tw_off, tw_rhs)
         if not it.finish_twist(omega_b, omega, alpha_w, dt, alpha_b):
-            return 2, new_link, new_vertex, rebuilt, iters
-    return 0, new_link, new_vertex, rebuilt, iters
+            return 2, new_link, new_vertex, new_images, rebuilt, iters
+    return 0, new_link, new_vertex, new_images, rebuilt, iters
 
 
 @njit(cache=True)
@@ -760,7 +925,8 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                alpha, rot_amp, flip_prob, q, ou_decay, ou_amp, head_noise_amp,
                friction_on, integrator, tol, max_iter, sweeps, friction_scale, max_move,
                twist_on, tw_state, tw_scratch, tw_const, n_twist,
-               n_sub, sub_c_prime, sub_inv_denom, sub_diag0, sub_off, sub_friction_scale):
+               n_sub, sub_c_prime, sub_inv_denom, sub_diag0, sub_off, sub_friction_scale,
+               images, box):
     """``n_steps`` steps of the scheme (see the module docstring), committed one by one.
 
     (x, v, a) is the state, (xb, vb, ab) the buffers of the next one; they are swapped at each
@@ -785,7 +951,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
         for w in range(n_worms):
             for c in range(3):
                 xi_head[w, c] = row[n_force + (1 + c) * n_worms + w]
-        status, new_link, new_vertex, rebuilt, iters = _attempt(
+        status, new_link, new_vertex, new_images, rebuilt, iters = _attempt(
             x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, ref_twist,
             tw_theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
             link_pairs, vertex_pairs, x_ref, row, xi_head, forces, energies, torques,
@@ -793,15 +959,16 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
             mass, rhs, work, pdiag, scratch, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
             link_model, vertex_on, skin, link_exclude, wall_mode, floor_on, dish_radius,
             k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force,
-            head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on)
+            head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on,
+            images, box)
         if status != 0 and n_sub > 1:
             retried += 1
             xs, vs, acc = x.copy(), v.copy(), a.copy()
             ts, os_, als = tw_theta.copy(), omega.copy(), alpha_w.copy()
             tans, dirs, refs = tangent.copy(), director.copy(), ref_twist.copy()
-            ls, vps, xr = link_pairs, vertex_pairs, x_ref.copy()
+            ls, vps, ims, xr = link_pairs, vertex_pairs, images, x_ref.copy()
             for _k in range(n_sub):
-                status, ls2, vps2, rb, iters = _attempt(
+                status, ls2, vps2, ims2, rb, iters = _attempt(
                     xs, vs, acc, xb, vb, ab, ts, os_, als, tans, dirs, refs,
                     tw_theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
                     ls, vps, xr, row, xi_head, forces, energies, torques,
@@ -810,7 +977,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                     EA, EbI, K, p0, h_link, h_vertex, h, link_model, vertex_on, skin,
                     link_exclude, wall_mode, floor_on, dish_radius, k_wall, noise_amp,
                     n_force, n_twist, theta, Q, controlled, cmd_force, head_noise_amp,
-                    friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on)
+                    friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on, ims, box)
                 if status != 0:
                     break
                 xs[:] = xb
@@ -823,7 +990,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                     tans[:] = tangent_b
                     dirs[:] = director_b
                     refs[:] = ref_twist_b
-                ls, vps = ls2, vps2
+                ls, vps, ims = ls2, vps2, ims2
                 if rb:
                     xr[:] = xs
             if status == 0:
@@ -838,7 +1005,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                     tangent_b[:] = tans
                     director_b[:] = dirs
                     ref_twist_b[:] = refs
-                new_link, new_vertex, rebuilt = ls, vps, False
+                new_link, new_vertex, new_images, rebuilt = ls, vps, ims, False
                 x_ref[:] = xr
         if status != 0:
             break
@@ -853,7 +1020,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
             tangent, tangent_b = tangent_b, tangent
             director, director_b = director_b, director
             ref_twist, ref_twist_b = ref_twist_b, ref_twist
-        link_pairs, vertex_pairs = new_link, new_vertex
+        link_pairs, vertex_pairs, images = new_link, new_vertex, new_images
         if rebuilt:
             x_ref[:] = x
         base = n_force
@@ -864,7 +1031,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
         done += 1
     return (done, status, cursor, x, v, a, xb, vb, ab, link_pairs, vertex_pairs, iters,
             (tw_theta, omega, alpha_w, tw_theta_b, omega_b, alpha_b, tangent, director,
-             ref_twist, tangent_b, director_b, ref_twist_b), retried)
+             ref_twist, tangent_b, director_b, ref_twist_b), retried, images)
 
 
 def _plain(value):
