@@ -1,0 +1,60 @@
+"""Does a fidelity keep the paper's verdicts? 30 worms, tangling (gamma = 1) against untangling
+(gamma = 0.125) gaits, T_c^e = mean T_c at r = 1.25 h over alpha t in [150, 200] (eq. 18).
+
+    python -m benchmarks.verdict_sim --fidelity fast paper --seeds 0 1 2
+
+The supplement's 30-worm runs at R = 3.4 give T_c^e > 2.3 for gamma = 1 and < 1.3 for
+gamma = 0.125 (sec. 3, Fig. S10); here the worms keep the paper-slow head force, so R follows
+from the simulated speed and the tangle spacing of the run.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from wormenv.errors import SimulationUnstable
+from wormenv.sim import Simulator
+
+
+def t_c_equilibrium(fidelity: str, gamma: float, seed: int, alpha_t: float = 200.0,
+                    window: tuple = (150.0, 200.0), ic: str = "30_worms"):
+    sim = Simulator.from_preset("paper-slow", ic=ic, gamma=gamma, seed=seed, fidelity=fidelity)
+    alpha = sim.params.drive.alpha
+    t0 = time.perf_counter()
+    traj = sim.run(alpha_t / alpha, record_every=2.0 / alpha)        # a frame per alpha t = 2
+    wall = time.perf_counter() - t0
+    frames = np.nonzero((traj.times * alpha >= window[0]) & (traj.times * alpha <= window[1]))[0]
+    stats = traj.tangle_stats(frames=frames[::2])
+    return float(stats["T_c"].mean()), float(stats["T_f"].mean()), traj.mean_head_speed(), wall
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fidelity", nargs="+", default=["fast", "paper"])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--gammas", type=float, nargs="+", default=[1.0, 0.125])
+    ap.add_argument("--alpha-t", type=float, default=200.0)
+    args = ap.parse_args(argv)
+    print(f"{'fidelity':9s} {'gamma':>6s} {'seed':>4s} {'T_c^e':>6s} {'T_f^e':>6s} {'v mm/s':>7s} {'wall s':>7s}")
+    for fid in args.fidelity:
+        for gamma in args.gammas:
+            values = []
+            for seed in args.seeds:
+                try:
+                    tce, tfe, v, wall = t_c_equilibrium(fid, gamma, seed, args.alpha_t)
+                except SimulationUnstable as exc:
+                    print(f"{fid:9s} {gamma:6.3f} {seed:4d} unstable: {exc}", flush=True)
+                    continue
+                values.append(tce)
+                print(f"{fid:9s} {gamma:6.3f} {seed:4d} {tce:6.2f} {tfe:6.2f} {v:7.1f} {wall:7.1f}",
+                      flush=True)
+            if values:
+                verdict = "tangled" if np.mean(values) > 2 else "untangled"
+                print(f"{fid:9s} {gamma:6.3f} mean T_c^e {np.mean(values):.2f} "
+                      f"(range {min(values):.2f}-{max(values):.2f}): {verdict}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
