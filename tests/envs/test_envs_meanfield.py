@@ -214,3 +214,15 @@ def test_env_count_matches_wormenv_meanfield(lattice):
         path = env._tracker.path[:env._tracker.n_path]
         assert info["winding_count"] == tangled_count(path, contact=env.contact_threshold,
                                                       lattice=lattice)
+
+
+@pytest.mark.parametrize("gamma", [2.0, 0.5])
+def test_env_with_gait_reproduces_the_tangling_index(gamma):
+    # the env driven by the scripted gait samples T of eq. 13; wormenv.meanfield computes it from
+    # its own SDE integration. They agree within the sampling error (the gait's flips are
+    # quantised to the control interval, negligible while 2 pi gamma >> alpha dt = 0.25).
+    from wormenv.meanfield import tangling_index
+
+    env_mean, env_se = mean_count(gamma)
+    reference = tangling_index(gamma, 1.0, n_traj=1000, seed=0)
+    assert abs(env_mean - reference.mean) < 4.0 * math.hypot(env_se, reference.sem)
