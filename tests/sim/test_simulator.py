@@ -419,3 +419,20 @@ def test_fidelity_can_coarsen_the_mesh():
     sim.step(200)
     edges = np.linalg.norm(np.diff(sim.positions, axis=1), axis=-1)
     assert abs(edges.mean() / sim.rest_length - 1) < 0.03
+
+
+def test_ou_head_force_option_in_the_simulator():
+    """drive__ou_rate > 0 promotes q to the OU process of eq. 21 (head_state reports Q)."""
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=4, drive__ou_rate=50.0,
+                                drive__ou_relative_noise=0.3)
+    q = sim.params.drive.force
+    forces = []
+    for _ in range(40):
+        sim.step(25)
+        forces.append(sim.head_state["force"])
+    forces = np.array(forces)
+    assert np.std(forces) > 0.05 * q                         # it fluctuates ...
+    assert abs(forces.mean() - q) < 0.1 * q                  # ... about q
+    plain = Simulator.from_preset("paper-slow", ic="8_worms", seed=4)
+    plain.step(25)
+    assert np.all(plain.head_state["force"] == q)
