@@ -19,13 +19,14 @@ from gymnasium import spaces
 from wormenv._validate import check_int, check_positive, check_range
 from wormenv.envs import observations as obs_lib
 from wormenv.envs import rewards
+from wormenv.envs.rendering import RENDER_MODES, FrameRenderer
 from wormenv.envs.winding import LATTICES, WindingTracker
 
 WINDING_CLIP = 8.0      # turns; |W_p| beyond this says nothing new to the policy
 COUNT_SCALE = 10.0      # the count enters the observation as N / 10
 
 
-class MeanFieldTangleEnv(gym.Env):
+class MeanFieldTangleEnv(FrameRenderer, gym.Env):
     """The mean-field worm head of eq. 15 among lattice obstacles; reward from eq. 13's count.
 
     ## Description
@@ -92,7 +93,8 @@ class MeanFieldTangleEnv(gym.Env):
     | ``width``, ``height``| 256      | frame size in pixels                                     |
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 20}
+    _window_title = "MeanFieldTangle-v0"
 
     def __init__(self, loop_number: float = 1.0, rotational_noise: float = 0.4,
                  contact_threshold: float = 1.0 / 3.0, worm_length: float = 25.0,
@@ -116,11 +118,7 @@ class MeanFieldTangleEnv(gym.Env):
         self.n_substeps = check_int("n_substeps", n_substeps, 1, 1000)
         self.n_nearest = check_int("n_nearest", n_nearest, 1, 32)
         self.effort_weight = check_positive("effort_weight", effort_weight, allow_zero=True)
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
-        self.render_mode = render_mode
-        self.width = check_int("width", width, 16, 4096)
-        self.height = check_int("height", height, 16, 4096)
+        self._init_render(render_mode, width, height)
 
         self.duration = self.worm_length / self.loop_number          # alpha t of one worm length
         self.max_steps = int(math.ceil(self.duration / self.control_dt - 1e-9))
@@ -142,7 +140,6 @@ class MeanFieldTangleEnv(gym.Env):
         max_points = self.max_steps * self.n_substeps + 1
         self._tracker = WindingTracker(lattice, self.contact_threshold, max_points,
                                        self.worm_length + 1.0, k)
-        self._figure = None
         self._state_ready = False
 
     # ------------------------------------------------------------------ gait interface
@@ -213,20 +210,10 @@ class MeanFieldTangleEnv(gym.Env):
                 "time": self._steps * self.control_dt}
 
     # ------------------------------------------------------------------ rendering
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode= to make()")
-            return None
-        if not self._state_ready:
-            raise RuntimeError("call reset() before render()")
-        frame = self._frame()
-        if self.render_mode == "rgb_array":
-            return frame
-        self._show(frame)
-        return None
-
     def _frame(self) -> np.ndarray:
         """The head, its path and the obstacles around it (grey; orange touched; purple counted)."""
+        if not self._state_ready:
+            raise RuntimeError("call reset() before render()")
         tr = self._tracker
         h, w = self.height, self.width
         half = 6.0                                                  # lattice units each side
@@ -274,21 +261,3 @@ class MeanFieldTangleEnv(gym.Env):
         cx, cy = w // 2, h // 2
         img[max(0, cy - 2):cy + 3, max(0, cx - 2):cx + 3] = (200, 20, 20)
         return img
-
-    def _show(self, frame) -> None:
-        import matplotlib.pyplot as plt
-
-        if self._figure is None:
-            self._figure = plt.figure("MeanFieldTangle-v0")
-            self._image = self._figure.gca().imshow(frame)
-            self._figure.gca().set_axis_off()
-        else:
-            self._image.set_data(frame)
-        plt.pause(1.0 / self.metadata["render_fps"])
-
-    def close(self):
-        if self._figure is not None:
-            import matplotlib.pyplot as plt
-
-            plt.close(self._figure)
-            self._figure = None

@@ -308,6 +308,18 @@ class WormWorld:
                 head[2] / self.length_scale]
         return obs_lib.finish([geometric, tail], self.low, self.high)
 
+    def info(self, worm: int, terms, success: bool = False) -> dict:
+        """The ``info`` of ``worm``: current scores, flags and the reward terms (if any)."""
+        info = {"total_contact_link": self.stats.total_contact_link,
+                "tangled_fraction": self.stats.tangled_fraction,
+                "own_contact_link": float(self.own[worm]), "mean_degree": self.stats.mean_degree,
+                "time": self.sim.time, "success": bool(success), "unstable": bool(self.unstable)}
+        if self.unstable:
+            info["unstable_message"] = self.unstable_message
+        if terms:
+            info.update(terms)
+        return info
+
     def gait_spec(self) -> dict:
         drive = self.params.drive
         force_action = 2.0 * drive.force / self.force_max - 1.0

@@ -10,13 +10,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from wormenv._validate import check_int
+from wormenv.envs.rendering import RENDER_MODES, FrameRenderer
 from wormenv.envs.worm_core import WormEnvConfig, WormWorld, observation_size
 
-RENDER_MODES = ("rgb_array", "human")
 
-
-class WormTangleEnv(gym.Env):
+class WormTangleEnv(FrameRenderer, gym.Env):
     """One learning worm among N scripted worms (default 8, the paper's ``8_worms`` dish).
 
     ## Description
@@ -111,11 +109,7 @@ class WormTangleEnv(gym.Env):
 
     def __init__(self, render_mode: str | None = None, width: int = 256, height: int = 256,
                  **kwargs):
-        if render_mode not in (None, *RENDER_MODES):
-            raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
-        self.render_mode = render_mode
-        self.width = check_int("width", width, 16, 4096)
-        self.height = check_int("height", height, 16, 4096)
+        self._init_render(render_mode, width, height)
         fields = set(WormEnvConfig.__dataclass_fields__)
         unknown = sorted(set(kwargs) - fields)
         if unknown:
@@ -127,7 +121,6 @@ class WormTangleEnv(gym.Env):
         self.observation_space = spaces.Box(self.world.low.astype(np.float32),
                                             self.world.high.astype(np.float32), (n,), np.float32)
         self.agent = self.config.agent
-        self._figure = None
         self._ready = False
 
     @property
@@ -169,48 +162,16 @@ class WormTangleEnv(gym.Env):
         return world.observe(self.agent), reward, terminated, truncated, self._info(terms, success)
 
     def _info(self, terms, success=False) -> dict:
-        world = self.world
-        info = {"total_contact_link": world.stats.total_contact_link,
-                "tangled_fraction": world.stats.tangled_fraction,
-                "own_contact_link": float(world.own[self.agent]),
-                "mean_degree": world.stats.mean_degree,
-                "time": world.sim.time, "agent": int(self.agent), "success": bool(success),
-                "unstable": bool(world.unstable)}
-        if world.unstable:
-            info["unstable_message"] = world.unstable_message
-        if terms:
-            info.update(terms)
-        return info
+        return {**self.world.info(self.agent, terms, success), "agent": int(self.agent)}
 
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode= to make()")
-            return None
+    @property
+    def _window_title(self) -> str:
+        return type(self).__name__
+
+    def _frame(self):
         if not self._ready:
             raise RuntimeError("call reset() before render()")
-        frame = self.world.render(self.width, self.height)
-        if self.render_mode == "rgb_array":
-            return frame
-        self._show(frame)
-        return None
-
-    def _show(self, frame):
-        import matplotlib.pyplot as plt
-
-        if self._figure is None:
-            self._figure = plt.figure(type(self).__name__)
-            self._image = self._figure.gca().imshow(frame)
-            self._figure.gca().set_axis_off()
-        else:
-            self._image.set_data(frame)
-        plt.pause(1.0 / self.metadata["render_fps"])
-
-    def close(self):
-        if self._figure is not None:
-            import matplotlib.pyplot as plt
-
-            plt.close(self._figure)
-            self._figure = None
+        return self.world.render(self.width, self.height)
 
 
 class WormUntangleEnv(WormTangleEnv):

@@ -26,19 +26,17 @@ from __future__ import annotations
 
 import functools
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
 
 from wormenv._validate import check_int
+from wormenv.envs.rendering import RENDER_MODES, FrameRenderer
 from wormenv.envs.worm_core import WormEnvConfig, WormWorld, observation_size
 
-RENDER_MODES = ("rgb_array", "human")
 
-
-class WormTangleParallelEnv(ParallelEnv):
+class WormTangleParallelEnv(FrameRenderer, ParallelEnv):
     """Every worm an agent; shared team reward from T_c and T_f plus per-agent terms."""
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 30, "name": "worm_tangle_v0",
@@ -46,11 +44,7 @@ class WormTangleParallelEnv(ParallelEnv):
 
     def __init__(self, render_mode: str | None = None, max_cycles: int | None = None,
                  width: int = 256, height: int = 256, **kwargs):
-        if render_mode not in (None, *RENDER_MODES):
-            raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
-        self.render_mode = render_mode
-        self.width = check_int("width", width, 16, 4096)
-        self.height = check_int("height", height, 16, 4096)
+        self._init_render(render_mode, width, height)
         if "agent" in kwargs:
             raise ValueError("agent is not an argument of worm_tangle_v0: every worm is an agent")
         fields = set(WormEnvConfig.__dataclass_fields__) - {"agent"}
@@ -69,7 +63,6 @@ class WormTangleParallelEnv(ParallelEnv):
                                      self.world.high.astype(np.float32), (n,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._rng = None
-        self._figure = None
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
@@ -127,43 +120,14 @@ class WormTangleParallelEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def _info(self, i, terms, success=False) -> dict:
-        world = self.world
-        info = {"total_contact_link": world.stats.total_contact_link,
-                "tangled_fraction": world.stats.tangled_fraction,
-                "own_contact_link": float(world.own[i]), "mean_degree": world.stats.mean_degree,
-                "time": world.sim.time, "success": bool(success), "unstable": bool(world.unstable)}
-        if world.unstable:
-            info["unstable_message"] = world.unstable_message
-        if terms:
-            info.update(terms)
-        return info
+        return self.world.info(i, terms, success)
 
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode")
-            return None
+    _window_title = "worm_tangle_v0"
+
+    def _frame(self):
         if self.world.sim is None:
             raise RuntimeError("call reset() before render()")
-        frame = self.world.render(self.width, self.height)
-        if self.render_mode == "rgb_array":
-            return frame
-        import matplotlib.pyplot as plt
-
-        if self._figure is None:
-            self._figure = plt.figure("worm_tangle_v0")
-            self._image = self._figure.gca().imshow(frame)
-            self._figure.gca().set_axis_off()
-        else:
-            self._image.set_data(frame)
-        plt.pause(1.0 / self.metadata["render_fps"])
-        return None
-
-    def close(self):
-        if self._figure is not None:
-            import matplotlib.pyplot as plt
-
-            plt.close(self._figure)
-            self._figure = None
+        return self.world.render(self.width, self.height)
 
 
 def parallel_env(**kwargs) -> WormTangleParallelEnv:
