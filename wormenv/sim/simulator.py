@@ -50,6 +50,11 @@ WALL_STIFFNESS_FACTOR = 2.0
 SKIN_FRACTION = 1.0
 # Deepest overlap allowed between two initial worms: link midpoints closer than this many h.
 MIN_INITIAL_SEPARATION = 1.0
+# With closest-point (segment) contact the worms' tubes of radius h must not interpenetrate at the
+# start: closest points of two links closer than this many h are an overlap the model pushes
+# apart with V(p) at p >= 0.2 (the authors' 21-worm tangle has 0.79 mm = 1.58 h: p = 0.37,
+# 1.8e5 nJ of contact energy, released at ~4 m/s in the first steps).
+MIN_INITIAL_SEGMENT_GAP = 2.0
 CHECKPOINT_VERSION = 1
 ENERGY_TERMS = ("stretching", "bending", "link_contact", "vertex_contact", "floor", "wall",
                 "twist")
@@ -281,6 +286,23 @@ class Simulator:
                 raise ValueError(f"ic: worms {a} and {b} overlap (link midpoints "
                                  f"{d[i]:.3f} mm apart, below {limit:.3f} mm = "
                                  f"{MIN_INITIAL_SEPARATION:g} h): beyond the contact range")
+        if self.link_model == "segment":
+            # the distance the segment model acts on, with its own exclusions along one worm
+            limit = MIN_INITIAL_SEGMENT_GAP * worm.radius
+            longest = float(edges.max())
+            pairs = gr.link_pairs(x, limit + longest, 0.0, self.link_exclude)
+            if pairs.shape[0]:
+                gaps = _segment_gaps(x, pairs, 2.0 * self.h_link)
+                i = int(np.argmin(gaps))
+                if gaps[i] < limit:
+                    a, b = pairs[i, 0], pairs[i, 2]
+                    p = 1.0 - gaps[i] / (2.0 * self.h_link)
+                    raise ValueError(
+                        f"ic: worms {a} and {b} overlap under segment contact (closest points "
+                        f"{gaps[i]:.3f} mm apart, below {limit:.3f} mm = "
+                        f"{MIN_INITIAL_SEGMENT_GAP:g} h; overlap p = {p:.2f}): the contact would "
+                        f"throw them apart; relax the initial condition under segment contact "
+                        f"first or use contact_model='paper'")
 
     # ------------------------------------------------------------------ random numbers
     def _draw_block(self):
@@ -644,6 +666,33 @@ def _longest_edge(x):
                 d2 += d * d
             worst = max(worst, d2)
     return math.sqrt(worst)
+
+
+@njit(cache=True)
+def _segment_gaps(x, pairs, two_h):
+    """Closest-point distance of each listed link pair (mm); inf for links of one worm that the
+    segment model skips (near ends within 2 h_eff along the worm)."""
+    out = np.empty(pairs.shape[0])
+    for q in range(pairs.shape[0]):
+        wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
+        if wa == wb and ct._arc_gap(x, wa, i, j) <= two_h:
+            out[q] = np.inf
+            continue
+        q0 = x[wa, i, 0] - x[wb, j, 0]
+        q1 = x[wa, i, 1] - x[wb, j, 1]
+        q2 = x[wa, i, 2] - x[wb, j, 2]
+        d10 = x[wa, i + 1, 0] - x[wa, i, 0]
+        d11 = x[wa, i + 1, 1] - x[wa, i, 1]
+        d12 = x[wa, i + 1, 2] - x[wa, i, 2]
+        d20 = x[wb, j + 1, 0] - x[wb, j, 0]
+        d21 = x[wb, j + 1, 1] - x[wb, j, 1]
+        d22 = x[wb, j + 1, 2] - x[wb, j, 2]
+        s, t = ct.closest_parameters(q0, q1, q2, d10, d11, d12, d20, d21, d22)
+        r0 = q0 + s * d10 - t * d20
+        r1 = q1 + s * d11 - t * d21
+        r2 = q2 + s * d12 - t * d22
+        out[q] = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    return out
 
 
 @njit(cache=True)
