@@ -109,6 +109,10 @@ def test_phase_diagram_bad_axes():
         phase_diagram([0.0, 1.0], [1.0], n_traj=10)
     with pytest.raises(ValueError, match="loop_numbers"):
         phase_diagram([1.0], [np.nan], n_traj=10)
+    with pytest.raises(ValueError, match="gammas must be strictly increasing"):
+        phase_diagram([2.0, 0.5], [1.0], n_traj=10)
+    with pytest.raises(ValueError, match="loop_numbers must be strictly increasing"):
+        phase_diagram([1.0], [1.0, 1.0], n_traj=10)
     with pytest.raises(ValueError, match="jobs"):
         phase_diagram([1.0], [1.0], n_traj=10, jobs=0)
 

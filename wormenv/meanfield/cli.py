@@ -23,11 +23,14 @@ def _floats(text: str) -> list[float]:
 
 
 def _phase_diagram(args) -> int:
+    import numpy as np
+
     from wormenv.meanfield.plot import plot_phase_diagram
     from wormenv.meanfield.tangling import phase_diagram
 
-    gammas = [v for group in args.gammas for v in group]
-    loop_numbers = [v for group in args.loop_numbers for v in group]
+    # the order given on the command line means nothing: the axes run upwards
+    gammas = sorted({v for group in args.gammas for v in group})
+    loop_numbers = sorted({v for group in args.loop_numbers for v in group})
     diagram = phase_diagram(gammas, loop_numbers, noise=args.noise,
                             contact=args.contact, length=args.length, lattice=args.lattice,
                             n_traj=args.n_traj, seed=args.seed, jobs=args.jobs,
@@ -35,11 +38,17 @@ def _phase_diagram(args) -> int:
     plot_phase_diagram(diagram, args.out)
     print(f"wrote {args.out}: T from {diagram.mean.min():.2f} to {diagram.mean.max():.2f}")
     crit = diagram.critical_gamma()
+    g_lo, g_hi = diagram.gammas.min(), diagram.gammas.max()
     for r, g in zip(diagram.loop_numbers[:: max(1, len(crit) // 5)],
                     crit[:: max(1, len(crit) // 5)]):
-        print(f"  R = {r:5.2f}: T crosses 2 at gamma = {g:.3g}")
+        if g == -np.inf:
+            where = f"T > 2 already at gamma = {g_lo:.3g}"
+        elif g == np.inf:
+            where = f"T stays below 2 up to gamma = {g_hi:.3g}"
+        else:
+            where = f"T crosses 2 at gamma = {g:.3g}"
+        print(f"  R = {r:5.2f}: {where}")
     if args.save is not None:
-        import numpy as np
         np.savez(args.save, gammas=diagram.gammas, loop_numbers=diagram.loop_numbers,
                  mean=diagram.mean, sem=diagram.sem)
         print(f"wrote {args.save}")

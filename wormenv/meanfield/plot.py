@@ -5,6 +5,7 @@ and the caller's own backend choice is left alone.
 """
 from __future__ import annotations
 
+from matplotlib import patheffects
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -18,7 +19,12 @@ def plot_phase_diagram(diagram: PhaseDiagram, path=None, *, gait_points=GAIT_POI
                        title: str | None = None):
     """Colour map of T over (gamma, R) on a log gamma axis, the T = T* contour and markers
     for ``gait_points`` ((gamma, R, tangles?) triples: filled purple tangling, green
-    untangling). Saves to ``path`` when given."""
+    untangling). Saves to ``path`` when given.
+
+    The two kinds of gait differ in shape as well as colour (filled circles, white squares)
+    and the T* line has a dark outline, so both read on every part of the colour map; the
+    legend sits below the axes, where it hides no cell.
+    """
     fig = Figure(figsize=(6.0, 4.6), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
@@ -27,15 +33,26 @@ def plot_phase_diagram(diagram: PhaseDiagram, path=None, *, gait_points=GAIT_POI
     fig.colorbar(mesh, ax=ax, label=r"tangling index $\mathcal{T}$")
     t_min, t_max = diagram.mean.min(), diagram.mean.max()
     if g.size > 1 and r.size > 1 and t_min < CRITICAL_TANGLING_INDEX < t_max:
+        outline = [patheffects.Stroke(linewidth=3.6, foreground="black"), patheffects.Normal()]
         cs = ax.contour(g, r, diagram.mean, levels=[CRITICAL_TANGLING_INDEX], colors="white",
                         linewidths=2.0)
-        ax.clabel(cs, fmt={CRITICAL_TANGLING_INDEX: r"$\mathcal{T}^*=2$"}, fontsize=8)
-    for gamma, loop, tangles in gait_points:
-        ax.plot(gamma, loop, marker="o", ms=8, mec="white", mew=1.2, ls="none",
-                color=TANGLE_COLOR if tangles else UNTANGLE_COLOR)
-    ax.plot([], [], "o", color=TANGLE_COLOR, label="tangling gait (sec. 2.5)")
-    ax.plot([], [], "o", color=UNTANGLE_COLOR, label="untangling gait")
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.8)
+        cs.set(path_effects=outline)
+        labels = ax.clabel(cs, fmt={CRITICAL_TANGLING_INDEX: r"$\mathcal{T}^*=2$"},
+                           fontsize=8)
+        for text in labels:
+            text.set_path_effects([patheffects.Stroke(linewidth=2.0, foreground="black"),
+                                   patheffects.Normal()])
+    styles = {True: dict(marker="o", color=TANGLE_COLOR, mec="white", mew=1.5,
+                         label="tangling gait (sec. 2.5)"),
+              False: dict(marker="s", color="white", mec=UNTANGLE_COLOR, mew=2.2,
+                          label="untangling gait")}
+    for tangles in (True, False):
+        points = [(gm, lp) for gm, lp, t in gait_points if bool(t) == tangles]
+        if points:
+            gm, lp = zip(*points)
+            ax.plot(gm, lp, ls="none", ms=8, **styles[tangles])
+    if gait_points:
+        fig.legend(loc="outside lower center", ncols=2, fontsize=8, frameon=False)
     ax.set_xscale("log")
     ax.set_xlabel(r"chirality number $\gamma = \alpha / 2\pi\lambda$")
     ax.set_ylabel(r"loop number $R = v / \alpha\ell$")

@@ -214,6 +214,9 @@ def _check_axis(name, values, lo, hi):
         raise ValueError(f"{name} must not be empty")
     for v in arr:
         check_range(name, v, lo, hi, lo_open=True)
+    if np.any(np.diff(arr) <= 0):
+        # the figure's cells, its contour and critical_gamma all read the axes in order
+        raise ValueError(f"{name} must be strictly increasing, got {arr.tolist()}")
     return arr
 
 
@@ -236,7 +239,8 @@ def phase_diagram(gammas=None, loop_numbers=None, *, noise: float = DEFAULT_NOIS
 
     Point (iR, ig) uses child ``iR * len(gammas) + ig`` of ``SeedSequence(seed)``: it equals
     ``tangling_index(gammas[ig], loop_numbers[iR], seed=<that child>)``, whatever ``jobs``.
-    ``jobs`` None uses all cores; ``progress`` shows a tqdm bar.
+    ``jobs`` None uses all cores; ``progress`` shows a tqdm bar. Both axes must be strictly
+    increasing.
     """
     gammas = default_gammas() if gammas is None else _check_axis("gammas", gammas, 1e-4, 1e4)
     loop_numbers = (default_loop_numbers() if loop_numbers is None
