@@ -20,7 +20,8 @@ from wormenv._validate import check_int, check_positive, check_range
 from wormenv.envs import observations as obs_lib
 from wormenv.envs import rewards
 from wormenv.envs.rendering import RENDER_MODES, FrameRenderer
-from wormenv.envs.winding import LATTICES, WindingTracker
+from wormenv.envs.winding import WindingTracker
+from wormenv.meanfield.winding import WINDING_TOLERANCE, lattice_geometry, lattice_points_near
 
 WINDING_CLIP = 8.0      # turns; |W_p| beyond this says nothing new to the policy
 COUNT_SCALE = 10.0      # the count enters the observation as N / 10
@@ -107,8 +108,7 @@ class MeanFieldTangleEnv(FrameRenderer, gym.Env):
         self.contact_threshold = check_range("contact_threshold", contact_threshold, 0.0, 0.5,
                                              lo_open=True)
         self.worm_length = check_range("worm_length", worm_length, 0.0, 200.0, lo_open=True)
-        if lattice not in LATTICES:
-            raise ValueError(f"lattice must be one of {sorted(LATTICES)}, got {lattice!r}")
+        lattice_geometry(lattice)                     # ValueError names the choices
         self.lattice = lattice
         self.turn_max = check_range("turn_max", turn_max, 0.0, 10.0, lo_open=True)
         if not isinstance(control_speed, (bool, np.bool_)):
@@ -153,7 +153,7 @@ class MeanFieldTangleEnv(FrameRenderer, gym.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         rng = self.np_random
-        row_height, shift = LATTICES[self.lattice]
+        row_height, shift = lattice_geometry(self.lattice)
         u, w = rng.random(2)
         self._x = u + shift * w
         self._y = row_height * w
@@ -197,14 +197,14 @@ class MeanFieldTangleEnv(FrameRenderer, gym.Env):
         direction = np.array([math.cos(self._theta), math.sin(self._theta)])
         rel = tr.obstacle[slots] - (self._x, self._y)
         rel = obs_lib.to_head_frame(rel, direction)
-        touched = (tr.min_dist[slots] < self.contact_threshold).astype(np.float64)
+        touched = tr.touched(slots).astype(np.float64)
         elapsed = self._steps / self.max_steps
         return obs_lib.finish([direction, self._last_action, rel, tr.winding[slots], touched,
                                [self._count / COUNT_SCALE], [elapsed]], self._low, self._high)
 
     def _info(self, gain: float, cost: float) -> dict:
         tr = self._tracker
-        touched = int(np.count_nonzero(tr.min_dist[:tr.n_slots] < self.contact_threshold))
+        touched = int(np.count_nonzero(tr.touched(slice(0, tr.n_slots))))
         return {"winding_count": int(self._count), "reward_winding": float(gain),
                 "reward_effort": -float(cost), "n_touched": touched,
                 "time": self._steps * self.control_dt}
@@ -225,25 +225,22 @@ class MeanFieldTangleEnv(FrameRenderer, gym.Env):
             py = h / 2.0 - (pts[:, 1] - self._y) * scale
             return px, py
 
-        row_height, shift = LATTICES[self.lattice]
-        jc = math.floor(self._y / row_height)
-        js = np.arange(jc - int(half / row_height) - 2, jc + int(half / row_height) + 3)
-        ic = math.floor(self._x)
-        iis = np.arange(ic - int(half) - 3, ic + int(half) + 4)
-        jj, ii = np.meshgrid(js, iis, indexing="ij")
-        pts = np.stack([ii + shift * jj, row_height * jj], axis=-1).reshape(-1, 2)
+        pts = lattice_points_near((self._x, self._y), math.hypot(w, h) / (2.0 * scale) + 1.0,
+                                  self.lattice)
         colors = np.tile(np.array([150, 150, 150], np.uint8), (len(pts), 1))
-        n = tr.n_slots
-        if n:
-            slot_pos = tr.obstacle[:n]
-            touched = tr.min_dist[:n] < self.contact_threshold
-            counted = touched & (np.abs(tr.winding[:n]) >= 1.0)
-            key = np.round(pts * 1e6).astype(np.int64)
-            lookup = {tuple(k): i for i, k in enumerate(key)}
-            for s in np.flatnonzero(touched):
-                i = lookup.get(tuple(np.round(slot_pos[s] * 1e6).astype(np.int64)))
-                if i is not None:
-                    colors[i] = (120, 40, 160) if counted[s] else (240, 150, 30)
+        # each visible obstacle's slot, through the tracker's grid (-1: never near the path)
+        i, j = tr.lattice_index(pts)
+        gi, gj = i - tr.origin[0], j - tr.origin[1]
+        inside = (gi >= 0) & (gi < tr.grid.shape[0]) & (gj >= 0) & (gj < tr.grid.shape[1])
+        slots = np.full(len(pts), -1)
+        slots[inside] = tr.grid[gi[inside], gj[inside]]
+        has = slots >= 0
+        touched = np.zeros(len(pts), bool)
+        touched[has] = tr.touched(slots[has])
+        counted = touched.copy()
+        counted[has] &= np.abs(tr.winding[slots[has]]) >= 1.0 - WINDING_TOLERANCE
+        colors[touched] = (240, 150, 30)
+        colors[counted] = (120, 40, 160)
         yy, xx = np.mgrid[0:h, 0:w]
         px, py = pix(pts)
         radius = max(1.5, self.contact_threshold * scale)

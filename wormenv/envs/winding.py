@@ -1,21 +1,20 @@
 """Incremental contact winding of a 2D head path about lattice obstacles (supplement eq. 12-13).
 
 The mean-field env needs, after every control step, the count sum_p Theta(cW_p - 1) of eq. 13
-for the path walked so far. Recomputing it from the whole path each step would cost
-O(path x obstacles); instead each obstacle gets a *slot* the first time the path comes within the
-tracking radius of it (or the env asks about it), its winding is summed once over the stored path,
-and from then on it is updated one segment at a time. Obstacles that never get a slot have never
-been within the contact threshold r, so they cannot count.
+for the path walked so far, and the running winding of the k obstacles nearest the head (touched
+or not). Recomputing it from the whole path each step would cost O(path) per step
+(``wormenv.meanfield.WindingAccumulator``) and give only the touched obstacles; instead each
+obstacle gets a *slot* the first time the path comes within the tracking radius of it (or the env
+asks about it), its winding is summed once over the stored path, and from then on it is updated
+one segment at a time. Obstacles that never get a slot have never been within the contact
+threshold r, so they cannot count.
 
 The winding of a straight segment a -> b about p is the signed angle between a - p and b - p,
 atan2(cross, dot), which is exact (a straight segment sweeps less than pi), so W_p of the
 polyline is exact up to rounding, however long the steps are.
 
-Lattices: points (i + shift * j, row_height * j) for integers i, j, in units of the spacing l:
-square (row_height 1, shift 0) or triangular (sqrt(3)/2, 1/2).
-
-This is the env's own tracker: ``wormenv.meanfield`` computes the tangling index of whole paths;
-here the count must be updated incrementally inside an episode.
+The lattice and the point-segment distance are :mod:`wormenv.meanfield.winding`'s: points
+(i + odd_row_offset (j mod 2), row_spacing j) in units of the spacing l.
 """
 from __future__ import annotations
 
@@ -24,24 +23,13 @@ import math
 import numpy as np
 from numba import njit
 
-LATTICES = {"square": (1.0, 0.0), "triangular": (math.sqrt(3.0) / 2.0, 0.5)}
+from wormenv.meanfield.winding import (LATTICES, WINDING_TOLERANCE, lattice_geometry,
+                                       lattice_points_near)
+from wormenv.meanfield.winding import _segment_distance2 as segment_distance2
 
 TWO_PI = 2.0 * math.pi
 
-
-@njit(cache=True)
-def segment_point_distance(ax, ay, bx, by, px, py):
-    """Distance from point p to the segment a-b."""
-    dx = bx - ax
-    dy = by - ay
-    length2 = dx * dx + dy * dy
-    t = 0.0
-    if length2 > 0.0:
-        t = ((px - ax) * dx + (py - ay) * dy) / length2
-        t = min(1.0, max(0.0, t))
-    ex = ax + t * dx - px
-    ey = ay + t * dy - py
-    return math.sqrt(ex * ex + ey * ey)
+__all__ = ["LATTICES", "WindingTracker", "segment_winding", "tangled_count"]
 
 
 @njit(cache=True)
@@ -55,12 +43,12 @@ def segment_winding(ax, ay, bx, by, px, py):
 
 
 @njit(cache=True)
-def lattice_point(i, j, row_height, shift):
-    return i + shift * j, row_height * j
+def lattice_point(i, j, row_spacing, odd_offset):
+    return i + odd_offset * (j & 1), row_spacing * j
 
 
 @njit(cache=True)
-def _track(i, j, path, n_path, grid, origin, row_height, shift, obstacle, winding, min_dist,
+def _track(i, j, path, n_path, grid, origin, row_height, shift, obstacle, winding, min_dist2,
            n_slots):
     """Slot of lattice point (i, j), creating it (winding and distance over the whole path)."""
     gi = i - origin[0]
@@ -72,26 +60,24 @@ def _track(i, j, path, n_path, grid, origin, row_height, shift, obstacle, windin
         return slot, n_slots
     px, py = lattice_point(i, j, row_height, shift)
     w = 0.0
-    d = math.inf
-    if n_path == 1:
-        d = math.hypot(path[0, 0] - px, path[0, 1] - py)
+    d2 = (path[0, 0] - px) ** 2 + (path[0, 1] - py) ** 2
     for s in range(n_path - 1):
         ax, ay = path[s, 0], path[s, 1]
         bx, by = path[s + 1, 0], path[s + 1, 1]
         w += segment_winding(ax, ay, bx, by, px, py)
-        d = min(d, segment_point_distance(ax, ay, bx, by, px, py))
+        d2 = min(d2, segment_distance2(px, py, ax, ay, bx, by))
     slot = n_slots
     grid[gi, gj] = slot
     obstacle[slot, 0] = px
     obstacle[slot, 1] = py
     winding[slot] = w
-    min_dist[slot] = d
+    min_dist2[slot] = d2
     return slot, n_slots + 1
 
 
 @njit(cache=True)
 def extend_path(bx, by, path, n_path, grid, origin, row_height, shift, track_radius, obstacle,
-                winding, min_dist, n_slots):
+                winding, min_dist2, n_slots):
     """Append point b to the path; update every slot and open slots for obstacles now in range.
 
     Returns the new (n_path, n_slots).
@@ -100,7 +86,7 @@ def extend_path(bx, by, path, n_path, grid, origin, row_height, shift, track_rad
     for s in range(n_slots):
         px, py = obstacle[s, 0], obstacle[s, 1]
         winding[s] += segment_winding(ax, ay, bx, by, px, py)
-        min_dist[s] = min(min_dist[s], segment_point_distance(ax, ay, bx, by, px, py))
+        min_dist2[s] = min(min_dist2[s], segment_distance2(px, py, ax, ay, bx, by))
     path[n_path, 0] = bx
     path[n_path, 1] = by
     n_path += 1
@@ -109,18 +95,20 @@ def extend_path(bx, by, path, n_path, grid, origin, row_height, shift, track_rad
     yhi = max(ay, by) + track_radius
     xlo = min(ax, bx) - track_radius
     xhi = max(ax, bx) + track_radius
+    r2 = track_radius * track_radius
     for j in range(int(math.floor(ylo / row_height)), int(math.ceil(yhi / row_height)) + 1):
-        for i in range(int(math.floor(xlo - shift * j)), int(math.ceil(xhi - shift * j)) + 1):
+        oj = shift * (j & 1)
+        for i in range(int(math.floor(xlo - oj)), int(math.ceil(xhi - oj)) + 1):
             px, py = lattice_point(i, j, row_height, shift)
-            if segment_point_distance(ax, ay, bx, by, px, py) < track_radius:
+            if segment_distance2(px, py, ax, ay, bx, by) < r2:
                 _, n_slots = _track(i, j, path, n_path, grid, origin, row_height, shift,
-                                    obstacle, winding, min_dist, n_slots)
+                                    obstacle, winding, min_dist2, n_slots)
     return n_path, n_slots
 
 
 @njit(cache=True)
 def advance_head(x, y, theta, turn, speed, dt, n_sub, noise, path, n_path, grid, origin,
-                 row_height, shift, track_radius, obstacle, winding, min_dist, n_slots):
+                 row_height, shift, track_radius, obstacle, winding, min_dist2, n_slots):
     """Integrate eq. 15 for n_sub steps of dt: d theta = turn dt + noise, dx = speed n_theta dt.
 
     ``noise`` holds the n_sub rotational increments sqrt(2 D_R / alpha dt) xi, drawn outside
@@ -134,23 +122,24 @@ def advance_head(x, y, theta, turn, speed, dt, n_sub, noise, path, n_path, grid,
         y += speed * dt * math.sin(mid)
         theta += dtheta
         n_path, n_slots = extend_path(x, y, path, n_path, grid, origin, row_height, shift,
-                                      track_radius, obstacle, winding, min_dist, n_slots)
+                                      track_radius, obstacle, winding, min_dist2, n_slots)
     return x, y, theta, n_path, n_slots
 
 
 @njit(cache=True)
-def tangled_count(winding, min_dist, n_slots, r):
+def tangled_count(winding, min_dist2, n_slots, r):
     """sum_p Theta(cW_p - 1) of eq. 13 (one sample): obstacles touched (< r) and wound >= 1 turn."""
     count = 0
+    r2 = r * r
     for s in range(n_slots):
-        if min_dist[s] < r and abs(winding[s]) >= 1.0 - 1e-9:
+        if min_dist2[s] < r2 and abs(winding[s]) >= 1.0 - WINDING_TOLERANCE:
             count += 1
     return count
 
 
 @njit(cache=True)
 def nearest_obstacles(hx, hy, k, path, n_path, grid, origin, row_height, shift, obstacle,
-                      winding, min_dist, n_slots, out_slots):
+                      winding, min_dist2, n_slots, out_slots):
     """Write into out_slots the slots of the k lattice points nearest the head (nearest first).
 
     Points that have no slot yet get one, so their winding is always over the whole path.
@@ -164,7 +153,7 @@ def nearest_obstacles(hx, hy, k, path, n_path, grid, origin, row_height, shift, 
     dist = np.empty(n_cand)
     c = 0
     for j in range(jc - half, jc + half + 1):
-        ic = int(math.floor(hx - shift * j))
+        ic = int(math.floor(hx - shift * (j & 1)))
         for i in range(ic - half, ic + half + 1):
             px, py = lattice_point(i, j, row_height, shift)
             cand_i[c] = i
@@ -174,17 +163,22 @@ def nearest_obstacles(hx, hy, k, path, n_path, grid, origin, row_height, shift, 
     order = np.argsort(dist, kind="mergesort")
     for m in range(k):
         slot, n_slots = _track(cand_i[order[m]], cand_j[order[m]], path, n_path, grid, origin,
-                               row_height, shift, obstacle, winding, min_dist, n_slots)
+                               row_height, shift, obstacle, winding, min_dist2, n_slots)
         out_slots[m] = slot
     return n_slots
 
 
 class WindingTracker:
-    """Owns the path and the slot arrays of one episode; a thin wrapper over the kernels."""
+    """Owns the path and the slot arrays of one episode; a thin wrapper over the kernels.
+
+    Per slot: ``obstacle`` (x, y), ``winding`` W_p (turns) and ``min_dist2``, the squared
+    closest approach of the path (``min_dist`` is its square root).
+    """
 
     def __init__(self, lattice: str, contact_threshold: float, max_points: int,
                  max_path_length: float, n_nearest: int):
-        self.row_height, self.shift = LATTICES[lattice]
+        self.row_height, self.shift = lattice_geometry(lattice)
+        self.lattice = lattice
         self.r = float(contact_threshold)
         self.track_radius = float(contact_threshold)
         self.k = int(n_nearest)
@@ -192,16 +186,31 @@ class WindingTracker:
         # every obstacle the head can reach (or see among its k nearest) fits in the grid
         reach = max_path_length + self.track_radius + math.sqrt(n_nearest) + 4.0
         self._half_j = int(math.ceil(reach / self.row_height)) + 1
-        self._half_i = int(math.ceil(reach + self.shift * self._half_j)) + 1
+        self._half_i = int(math.ceil(reach + self.shift)) + 1
         self.grid = np.full((2 * self._half_i + 1, 2 * self._half_j + 1), -1, np.int64)
         n_max = self.grid.size
         self.obstacle = np.zeros((n_max, 2))
         self.winding = np.zeros(n_max)
-        self.min_dist = np.full(n_max, math.inf)
+        self.min_dist2 = np.full(n_max, math.inf)
         self.origin = np.zeros(2, np.int64)
         self.n_path = 0
         self.n_slots = 0
         self.nearest = np.zeros(self.k, np.int64)
+
+    @property
+    def min_dist(self) -> np.ndarray:
+        """Closest approach of the path to each slot's obstacle (a fresh array)."""
+        return np.sqrt(self.min_dist2)
+
+    def touched(self, slots) -> np.ndarray:
+        """Whether the path has come within r of the obstacles of ``slots``."""
+        return self.min_dist2[slots] < self.r * self.r
+
+    def lattice_index(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """Integer (i, j) of lattice points given as (m, 2) coordinates."""
+        j = np.rint(points[:, 1] / self.row_height).astype(np.int64)
+        i = np.rint(points[:, 0] - self.shift * (j & 1)).astype(np.int64)
+        return i, j
 
     def reset(self, x: float, y: float) -> None:
         self.grid.fill(-1)
@@ -209,33 +218,28 @@ class WindingTracker:
         self.path[0] = (x, y)
         self.n_path = 1
         j0 = int(math.floor(y / self.row_height))
-        i0 = int(math.floor(x - self.shift * j0))
+        i0 = int(math.floor(x - self.shift * (j0 & 1)))
         self.origin[:] = (i0 - self._half_i, j0 - self._half_j)
-        self._open_near(x, y)
-
-    def _open_near(self, x: float, y: float) -> None:
-        """Open slots for obstacles within the tracking radius of the start point."""
-        row_height, shift, rad = self.row_height, self.shift, self.track_radius
-        for j in range(math.floor((y - rad) / row_height), math.ceil((y + rad) / row_height) + 1):
-            for i in range(math.floor(x - rad - shift * j), math.ceil(x + rad - shift * j) + 1):
-                px, py = i + shift * j, row_height * j
-                if math.hypot(px - x, py - y) < rad:
-                    _, self.n_slots = _track(i, j, self.path, self.n_path, self.grid,
-                                             self.origin, row_height, shift, self.obstacle,
-                                             self.winding, self.min_dist, self.n_slots)
+        # slots for the obstacles within the tracking radius of the start point
+        start = lattice_points_near((x, y), self.track_radius, self.lattice)
+        near = np.sum((start - (x, y)) ** 2, axis=1) < self.track_radius ** 2
+        for i, j in zip(*self.lattice_index(start[near])):
+            _, self.n_slots = _track(i, j, self.path, self.n_path, self.grid, self.origin,
+                                     self.row_height, self.shift, self.obstacle, self.winding,
+                                     self.min_dist2, self.n_slots)
 
     def advance(self, x, y, theta, turn, speed, dt, noise):
         x, y, theta, self.n_path, self.n_slots = advance_head(
             x, y, theta, turn, speed, dt, len(noise), noise, self.path, self.n_path, self.grid,
             self.origin, self.row_height, self.shift, self.track_radius, self.obstacle,
-            self.winding, self.min_dist, self.n_slots)
+            self.winding, self.min_dist2, self.n_slots)
         return x, y, theta
 
     def count(self) -> int:
-        return int(tangled_count(self.winding, self.min_dist, self.n_slots, self.r))
+        return int(tangled_count(self.winding, self.min_dist2, self.n_slots, self.r))
 
     def nearest_slots(self, x: float, y: float) -> np.ndarray:
         self.n_slots = nearest_obstacles(x, y, self.k, self.path, self.n_path, self.grid,
                                          self.origin, self.row_height, self.shift, self.obstacle,
-                                         self.winding, self.min_dist, self.n_slots, self.nearest)
+                                         self.winding, self.min_dist2, self.n_slots, self.nearest)
         return self.nearest
