@@ -20,7 +20,7 @@ def test_docs_have_examples():
     assert len(_blocks()) >= 3
 
 
-@pytest.mark.parametrize("index", range(3))
+@pytest.mark.parametrize("index", range(len(_blocks())))
 def test_docs_example_runs(index, capsys):
     exec(compile(_blocks()[index], f"{DOC.name}[{index}]", "exec"), {})
 

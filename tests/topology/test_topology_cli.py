@@ -8,10 +8,13 @@ error-path test goes through ``wormenv.cli.main``, which turns ValueErrors into 
 from __future__ import annotations
 
 import argparse
+import re
 
 import numpy as np
 import pytest
 
+from wormenv.io import read_centrelines
+from wormenv.params import WormParams
 from wormenv.topology import tangle_stats
 from wormenv.topology.cli import contact_link_against_radius, register
 
@@ -85,7 +88,14 @@ def test_tangle_radius_writes_a_figure(reference_dir, tmp_path, capsys):
     assert main(["tangle-radius", str(path), "--out", str(out)]) == 0
     assert out.stat().st_size > 10_000
     text = capsys.readouterr().out
-    assert "T_c(r = 1.25 h = 0.625 mm)" in text
+    # the printed staircase values are tangle_stats at those radii, and jump between h and 1.25 h
+    frame = read_centrelines(path).positions[-1]
+    printed = {float(f): float(v) for f, v in
+               re.findall(r"T_c\(r = ([0-9.]+) h = [0-9.]+ mm\) = ([0-9.]+)", text)}
+    for factor in (1.0, 1.25):
+        assert printed[factor] == pytest.approx(
+            tangle_stats(frame, factor * WormParams().radius).total_contact_link, abs=5e-5)
+    assert printed[1.0] < 1.0 < 4.0 < printed[1.25]
 
 
 def test_tangle_table_on_the_stored_run(reference_dir, capsys):
