@@ -234,13 +234,20 @@ def simulate_heads(gamma: float, loop_number: float, *, noise: float = 0.4, t: f
                             loop_number=loop_number, noise=noise)
 
 
+def as_seed_sequence(seed) -> np.random.SeedSequence:
+    """A SeedSequence from a non-negative int, a SeedSequence (used as is) or None (fresh)."""
+    if isinstance(seed, np.random.SeedSequence):
+        return seed
+    if seed is None:
+        return np.random.SeedSequence()
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative int, a SeedSequence, a Generator or "
+                         f"None, got {seed!r}")
+    return np.random.SeedSequence(int(seed))
+
+
 def as_generator(seed) -> np.random.Generator:
     """A Generator from an int, a SeedSequence, a Generator (used as is) or None (fresh)."""
     if isinstance(seed, np.random.Generator):
         return seed
-    if seed is None or isinstance(seed, np.random.SeedSequence):
-        return np.random.default_rng(seed)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative int, a SeedSequence, a Generator or "
-                         f"None, got {seed!r}")
-    return np.random.default_rng(int(seed))
+    return np.random.default_rng(as_seed_sequence(seed))

@@ -32,9 +32,9 @@ import numpy as np
 from numba import njit
 
 from wormenv._validate import check_int, check_positive, check_range
-from wormenv.meanfield.heads import (TWO_PI, check_gamma, check_loop_number, check_noise,
-                                     draw_heading_noise, draw_initial_turning,
-                                     draw_turning_flips, fill_head_path)
+from wormenv.meanfield.heads import (TWO_PI, as_generator, as_seed_sequence, check_gamma,
+                                     check_loop_number, check_noise, draw_heading_noise,
+                                     draw_initial_turning, draw_turning_flips, fill_head_path)
 from wormenv.meanfield.winding import (check_contact, lattice_geometry, lattice_period,
                                        tangled_count_kernel)
 
@@ -92,17 +92,6 @@ def _tangled_counts_kernel(x0, theta0, sign0, flip_offsets, flip_times, normals,
         out[k] = tangled_count_kernel(path, row_spacing, odd_offset, contact)
 
 
-def _as_seed_sequence(seed) -> np.random.SeedSequence:
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    if seed is None:
-        return np.random.SeedSequence()
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative int, a SeedSequence or None, "
-                         f"got {seed!r}")
-    return np.random.SeedSequence(int(seed))
-
-
 def _check_common(noise, contact, length, lattice, n_traj):
     noise = check_noise(noise)
     contact = check_contact(contact)
@@ -133,7 +122,7 @@ def tangled_counts(gamma: float, loop_number: float, *, noise: float = DEFAULT_N
     loop_number = check_loop_number(loop_number)
     noise, contact, length, n_traj = _check_common(noise, contact, length, lattice, n_traj)
     t_end, dt, n_steps = _steps(loop_number, length, contact, dt)
-    rng = np.random.default_rng(_as_seed_sequence(seed))
+    rng = as_generator(seed)
     hy, off = lattice_geometry(lattice)
     cell = np.array(lattice_period(lattice))
     amplitude = math.sqrt(2.0 * noise * dt)
@@ -251,7 +240,10 @@ def phase_diagram(gammas=None, loop_numbers=None, *, noise: float = DEFAULT_NOIS
     jobs = (os.cpu_count() or 1) if jobs is None else check_int("jobs", jobs, lo=1, hi=1024)
     for r in loop_numbers:       # fail fast on a bad dt or too many steps
         _steps(r, length, contact, dt)
-    root = _as_seed_sequence(seed)
+    if isinstance(seed, np.random.Generator):
+        raise ValueError("seed must be a non-negative int, a SeedSequence or None for a phase "
+                         "diagram (each grid point spawns its own child)")
+    root = as_seed_sequence(seed)
     children = np.random.SeedSequence(root.entropy, spawn_key=root.spawn_key).spawn(
         gammas.size * loop_numbers.size)
     mean = np.zeros((loop_numbers.size, gammas.size))
