@@ -162,6 +162,37 @@ def test_head_command_steers_and_releases():
     assert np.isfinite(th)
 
 
+def test_vertical_head_command_pushes_the_centre_of_mass_at_the_drag_limited_rate(tmp_path):
+    """F_z on the head of a free worm: dP/dt = F - (gamma_d / rho) P (drag is the only force
+    on the total momentum), so P_z(t) = F rho / gamma_d (1 - exp(-gamma_d t / rho))."""
+    params = passive()
+    sim = Simulator(params, straight(1, z=2.0), scene="free", fidelity=QUIET, seed=0)
+    sim.set_head_command(0, 0.0, 0.0, vertical=5.0)
+    sim.step(200)
+    worm = params.worm
+    rate = worm.skin_drag / worm.density
+    momentum = sim.dissipation.mass[:, None] * sim.velocities[0]
+    expected = 5.0 / rate * -np.expm1(-rate * sim.time)
+    # the first step's trapezoid still holds the old acceleration (no force): half an impulse
+    # F dt / 2 is missing, decayed since
+    expected -= 0.5 * 5.0 * sim.dt * np.exp(-rate * sim.time)
+    np.testing.assert_allclose(momentum[:, 2].sum(), expected, rtol=2e-4)
+    np.testing.assert_allclose(momentum[:, :2].sum(axis=0), 0.0, atol=1e-12 * expected)
+    assert sim.positions[0, -1, 2] > 2.0 + 1e-3                  # the head rose
+    # a checkpoint keeps the command; a release drops it; bad values name the argument
+    restored = Simulator.load(sim.save(tmp_path / "vertical.npz"))
+    sim.step(10)
+    restored.step(10)
+    np.testing.assert_array_equal(restored.positions, sim.positions)
+    sim.release_head_command(0)
+    sim.set_head_command(0, 0.0, 0.0)                           # vertical defaults to 0
+    assert sim.drive.command_vertical[0] == 0.0
+    with pytest.raises(ValueError, match="vertical"):
+        sim.set_head_command(0, 0.0, 1.0, vertical=float("nan"))
+    with pytest.raises(ValueError, match="vertical"):
+        sim.set_head_command(0, 0.0, 1.0, vertical=1e9)
+
+
 def test_run_returns_a_trajectory():
     sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=0)
     traj = sim.run(50 * sim.dt, record_every=10 * sim.dt)

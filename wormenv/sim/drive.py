@@ -49,6 +49,19 @@ def head_drive_forces(theta, force, controlled, command_force, noise_amplitude, 
 
 
 @njit(cache=True)
+def head_vertical_forces(controlled, command_vertical, forces):
+    """Add a controller's vertical force (uN, along +z) to the head vertex of controlled worms.
+
+    Not part of eq. 11, whose drive is horizontal: a control input that lets a head climb onto
+    or dive under its neighbours.
+    """
+    head = forces.shape[1] - 1
+    for w in range(controlled.shape[0]):
+        if controlled[w]:
+            forces[w, head, 2] += command_vertical[w]
+
+
+@njit(cache=True)
 def advance_head_drive(theta, sign, force, controlled, command_turn, alpha, dt,
                        rotation_amplitude, flip_prob, q, ou_decay, ou_amplitude,
                        xi_theta, u_flip, xi_q):
@@ -80,7 +93,8 @@ class HeadDrive:
     """The drive state of all worms and its constants for one time step ``dt``.
 
     State: ``theta`` (N,), ``sign`` (N,) of +-1, ``force`` Q (N,), ``controlled`` (N,) bool with
-    ``command_turn`` (rad/s) and ``command_force`` (uN) for controlled worms.
+    ``command_turn`` (rad/s), ``command_force`` and ``command_vertical`` (uN) for controlled
+    worms.
     """
 
     def __init__(self, drive_params, n_worms: int, dt: float, rng: np.random.Generator,
@@ -97,6 +111,7 @@ class HeadDrive:
         self.controlled = np.zeros(n_worms, dtype=np.bool_)
         self.command_turn = np.zeros(n_worms)
         self.command_force = np.zeros(n_worms)
+        self.command_vertical = np.zeros(n_worms)
         self.flip_prob = flip_probability(p.flip_rate, self.dt)
         self.rotation_amplitude = math.sqrt(2.0 * p.rotational_noise * self.dt) if noise else 0.0
         self.force_noise_amplitude = math.sqrt(2.0 * p.force_noise / self.dt) if noise else 0.0
@@ -111,6 +126,7 @@ class HeadDrive:
     def add_forces(self, xi_force: np.ndarray, forces: np.ndarray) -> None:
         head_drive_forces(self.theta, self.force, self.controlled, self.command_force,
                           self.force_noise_amplitude, xi_force, forces)
+        head_vertical_forces(self.controlled, self.command_vertical, forces)
 
     def advance(self, xi_theta, u_flip, xi_q) -> None:
         p = self.params
@@ -120,22 +136,30 @@ class HeadDrive:
                            xi_theta, u_flip, xi_q)
 
     # ------------------------------------------------------------------ control
-    def set_command(self, worm: int, turn_rate: float, force: float) -> None:
+    def set_command(self, worm: int, turn_rate: float, force: float,
+                    vertical: float = 0.0) -> None:
         self.controlled[worm] = True
         self.command_turn[worm] = turn_rate
         self.command_force[worm] = force
+        self.command_vertical[worm] = vertical
 
     def release(self, worm: int) -> None:
         self.controlled[worm] = False
         self.command_turn[worm] = 0.0
         self.command_force[worm] = 0.0
+        self.command_vertical[worm] = 0.0
 
     def state(self) -> dict:
         return {"theta": self.theta.copy(), "sign": self.sign.copy(), "force": self.force.copy(),
                 "controlled": self.controlled.copy(), "command_turn": self.command_turn.copy(),
-                "command_force": self.command_force.copy()}
+                "command_force": self.command_force.copy(),
+                "command_vertical": self.command_vertical.copy()}
 
     def load_state(self, state: dict) -> None:
         for key in ("theta", "sign", "force", "command_turn", "command_force"):
             setattr(self, key, np.array(state[key], dtype=np.float64))
+        # checkpoints written before the vertical command existed
+        self.command_vertical = np.array(state.get("command_vertical",
+                                                   np.zeros_like(self.command_force)),
+                                         dtype=np.float64)
         self.controlled = np.array(state["controlled"], dtype=np.bool_)

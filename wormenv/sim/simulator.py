@@ -37,7 +37,8 @@ from wormenv.sim import elastic as el
 from wormenv.sim import grid as gr
 from wormenv.sim import integrator as it
 from wormenv.sim import twist as tw
-from wormenv.sim.drive import HeadDrive, advance_head_drive, head_direction, head_drive_forces
+from wormenv.sim.drive import (HeadDrive, advance_head_drive, head_direction, head_drive_forces,
+                              head_vertical_forces)
 from wormenv.sim.fidelity import Fidelity, as_fidelity
 from wormenv.sim.friction import friction_pairs, twist_friction_torques
 
@@ -438,6 +439,7 @@ class Simulator:
             self.wall_stiffness,
             self._noise_amp, self._normals, self._uniforms, self._cursor, self._n_force_normals,
             dr.theta, dr.sign, dr.force, dr.controlled, dr.command_turn, dr.command_force,
+            dr.command_vertical,
             p.drive.alpha, dr.rotation_amplitude, dr.flip_prob, p.drive.force, dr.ou_decay,
             dr.ou_amplitude, dr.force_noise_amplitude,
             self.friction_on, _INTEGRATORS[self.fidelity.integrator], self.solver.tol,
@@ -540,18 +542,27 @@ class Simulator:
                 "force": np.where(d.controlled, d.command_force, d.force),
                 "controlled": d.controlled.copy()}
 
-    def set_head_command(self, worm: int, turn_rate: float, force: float) -> None:
-        """Replace the scripted +-alpha and q of ``worm`` by a turning rate (rad/s) and force (uN)."""
+    def set_head_command(self, worm: int, turn_rate: float, force: float,
+                         vertical: float = 0.0) -> None:
+        """Replace the scripted +-alpha and q of ``worm`` by a turning rate (rad/s) and force (uN).
+
+        ``force`` acts along the horizontal heading n_theta as q does; ``vertical`` (uN, + up)
+        adds a force along z on the head vertex (not in eq. 11: a control input).
+        """
         worm = check_int("worm", worm, lo=0, hi=self.n_worms - 1)
         turn_rate = check_finite("turn_rate", turn_rate)
         force = check_finite("force", force)
+        vertical = check_finite("vertical", vertical)
         if abs(turn_rate) > 100.0 * self.params.drive.alpha + 1e4:
             raise ValueError(f"turn_rate must be within +-{100 * self.params.drive.alpha + 1e4:.4g}"
                              f" rad/s, got {turn_rate}")
         if force < 0 or force > 1e3 * max(self.params.drive.force, 1.0):
             raise ValueError(f"force must lie in [0, {1e3 * max(self.params.drive.force, 1.0):.4g}]"
                              f" uN, got {force}")
-        self.drive.set_command(worm, turn_rate, force)
+        limit = 1e3 * max(self.params.drive.force, 1.0)
+        if abs(vertical) > limit:
+            raise ValueError(f"vertical must lie in [-{limit:.4g}, {limit:.4g}] uN, got {vertical}")
+        self.drive.set_command(worm, turn_rate, force, vertical)
 
     def release_head_command(self, worm: int) -> None:
         worm = check_int("worm", worm, lo=0, hi=self.n_worms - 1)
@@ -862,7 +873,7 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
              tw_scratch, tw_const, dt, c_prime, inv_denom, diag0, off, friction_scale,
              mass, rhs, work, pdiag, scratch, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
              link_model, vertex_on, skin, link_exclude, wall_mode, floor_on, dish_radius,
-             k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force,
+             k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force, cmd_vertical,
              head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on,
              images, box):
     """One step of length ``dt`` from (x, v, a) into the buffers (xb, vb, ab), twist likewise.
@@ -927,6 +938,7 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
     if n_force > 0:
         it.add_force_noise(noise_amp, row[:n_force].reshape((n_worms, n, 3)), forces)
     head_drive_forces(theta, Q, controlled, cmd_force, head_noise_amp, xi_head, forces)
+    head_vertical_forces(controlled, cmd_vertical, forces)
     # 3. the implicit velocity
     it.velocity_rhs(mass, v, a, forces, dt, rhs)
     if friction_on:
@@ -970,7 +982,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                link_model, vertex_on, link_pairs, vertex_pairs, x_ref, skin, link_exclude,
                wall_mode, floor_on, dish_radius, k_wall,
                noise_amp, normals, uniforms, cursor, n_force,
-               theta, sign, Q, controlled, cmd_turn, cmd_force,
+               theta, sign, Q, controlled, cmd_turn, cmd_force, cmd_vertical,
                alpha, rot_amp, flip_prob, q, ou_decay, ou_amp, head_noise_amp,
                friction_on, integrator, tol, max_iter, sweeps, friction_scale, max_move,
                twist_on, tw_state, tw_scratch, tw_const, n_twist,
@@ -1007,7 +1019,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
             tw_scratch, tw_const, dt, c_prime, inv_denom, diag0, off, friction_scale,
             mass, rhs, work, pdiag, scratch, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
             link_model, vertex_on, skin, link_exclude, wall_mode, floor_on, dish_radius,
-            k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force,
+            k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force, cmd_vertical,
             head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on,
             images, box)
         if status != 0 and n_sub > 1:
@@ -1025,7 +1037,8 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                     sub_off, sub_friction_scale, mass, rhs, work, pdiag, scratch, rest_length,
                     EA, EbI, K, p0, h_link, h_vertex, h, link_model, vertex_on, skin,
                     link_exclude, wall_mode, floor_on, dish_radius, k_wall, noise_amp,
-                    n_force, n_twist, theta, Q, controlled, cmd_force, head_noise_amp,
+                    n_force, n_twist, theta, Q, controlled, cmd_force, cmd_vertical,
+                    head_noise_amp,
                     friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on, ims, box)
                 if status != 0:
                     break
