@@ -78,8 +78,8 @@ def test_gymnasium_and_sb3_checkers():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gym.make("MeanFieldTangle-v0")
-    check_env(env.unwrapped, skip_render_check=True)
+    env = gym.make("MeanFieldTangle-v0", render_mode="rgb_array", width=32, height=32)
+    check_env(env.unwrapped)
     sb3_check_env(MeanFieldTangleEnv(control_speed=True, lattice="triangular"), warn=True)
 
 
@@ -185,6 +185,20 @@ def test_render_rgb_array_and_record_video(tmp_path):
     assert frame.shape == (64, 96, 3) and frame.dtype == np.uint8
     assert np.any(np.all(frame == (20, 60, 200), axis=-1))      # the path is drawn
     env.close()
+    # a tangling episode: counted obstacles purple, and the lattice fills every corner
+    for lattice in ("square", "triangular"):
+        env = MeanFieldTangleEnv(lattice=lattice, render_mode="rgb_array", width=200, height=160)
+        gait = ChiralityGait.for_env(env, 10.0, seed=1)
+        env.reset(seed=1)
+        truncated = False
+        while not truncated:
+            *_, truncated, info = env.step(gait.act())
+        frame = env.render()
+        assert info["winding_count"] > 0
+        assert np.any(np.all(frame == (120, 40, 160), axis=-1))
+        grey = np.all(frame == (150, 150, 150), axis=-1)
+        for corner in (grey[:30, :30], grey[:30, -30:], grey[-30:, :30], grey[-30:, -30:]):
+            assert corner.any()
     pytest.importorskip("moviepy", reason="RecordVideo needs moviepy (not a project dependency)")
     from gymnasium.wrappers import RecordVideo
 

@@ -10,18 +10,52 @@ import pytest
 import wormenv  # noqa: F401  (registers the ids)
 from agents import ChiralityGait
 from wormenv.envs import worm_tangle_v0
-from wormenv.envs.worm_tangle import WormTangleEnv
+from wormenv.envs.worm_tangle import WormTangleEnv, WormUntangleEnv
 
 SMALL = {"n_worms": 3, "duration": 0.05}          # a few control steps, three worms
+
+
+def test_registered_ids_and_module_prefix():
+    for env_id, entry in [("WormTangle-v0", "worm_tangle:WormTangleEnv"),
+                          ("WormUntangle-v0", "worm_tangle:WormUntangleEnv"),
+                          ("MeanFieldTangle-v0", "meanfield_tangle:MeanFieldTangleEnv")]:
+        assert gym.spec(env_id).entry_point == f"wormenv.envs.{entry}"
+    # "module:id" imports wormenv first, so the ids work without an explicit import
+    env = gym.make("wormenv:WormTangle-v0", **SMALL)
+    assert isinstance(env.unwrapped, WormTangleEnv) and env.unwrapped.world.n_worms == 3
+    assert gym.make("wormenv:MeanFieldTangle-v0").spec.id == "MeanFieldTangle-v0"
 
 
 def test_gymnasium_and_sb3_checkers():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gym.make("WormTangle-v0", **SMALL)
-    check_env(env.unwrapped, skip_render_check=True)
+    env = gym.make("WormTangle-v0", render_mode="rgb_array", width=32, height=32, **SMALL)
+    check_env(env.unwrapped)                     # render check included (rgb_array)
     sb3_check_env(WormTangleEnv(**SMALL), warn=True)
+
+
+def test_topology_once_per_control_step(monkeypatch):
+    import wormenv.topology
+
+    calls = []
+    real = wormenv.topology.tangle_stats
+
+    def counting(curves, r=None):
+        calls.append(np.shape(curves))
+        return real(curves, r)
+
+    monkeypatch.setattr(wormenv.topology, "tangle_stats", counting)
+    env = WormTangleEnv(**SMALL)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    assert len(calls) == 1 + 3                    # reset, then one per step, not per term
+    penv = worm_tangle_v0.parallel_env(**SMALL)
+    calls.clear()
+    penv.reset(seed=0)
+    penv.step({a: penv.action_space(a).sample() for a in penv.agents})
+    assert len(calls) == 2                        # shared by the three agents
 
 
 def test_default_env_steps_with_finite_float32_observations():
@@ -75,6 +109,14 @@ def test_blow_up_terminates_with_flag_and_finite_values():
     assert info["unstable_message"]          # the simulator says what blew up
 
 
+def test_pettingzoo_bad_kwargs():
+    for kwargs, name in [({"agent": 0}, "agent"), ({"max_cycles": 0}, "max_cycles"),
+                         ({"colour": 1}, "colour"), ({"n_worms": 1.5}, "n_worms"),
+                         ({"render_mode": "ansi"}, "render_mode"), ({"width": 2}, "width")]:
+        with pytest.raises(ValueError, match=name):
+            worm_tangle_v0.parallel_env(**kwargs)
+
+
 @pytest.mark.parametrize("kwargs, name", [
     ({"n_worms": 0}, "n_worms"), ({"gamma": -1.0}, "gamma"), ({"task": "knit"}, "task"),
     ({"fidelity": "ultra"}, "fidelity"), ({"scene": "box"}, "scene"), ({"ic": "9_worms"}, "ic"),
@@ -99,6 +141,45 @@ def test_untangle_env_starts_tangled():
     # untangling is rewarded: the topology terms carry the opposite sign of the change
     assert info["reward_total_contact_link"] * (
         info["total_contact_link"] - unwrapped.world.previous["total_contact_link"]) <= 0
+
+
+def test_untangle_fallback_tangle_is_made_once_per_env(monkeypatch, tmp_path):
+    # without ../shared the env starts from wormenv.sim.initial's generated tangle; a stand-in
+    # for tangled_blob (the real one simulates ~30 s; tests/sim checks it) records the calls
+    from wormenv.sim import initial
+
+    reference = initial.reference_dir() / "21_worms_tangled_IC.mat"
+    if not reference.is_file():
+        pytest.skip("the stand-in tangle is the reference file; without it "
+                    "test_untangle_env_starts_tangled already runs the real fallback")
+    worm = WormUntangleEnv(duration=0.002).world.params.worm
+    tangle = initial.load_mat(reference).resampled(worm.n_edges)
+    calls = []
+
+    def fake_blob(n_worms, worm_params=None, rng=None, **kwargs):
+        calls.append(n_worms)
+        return initial.InitialCondition(tangle.positions.copy(), tangle.dish_radius,
+                                        kwargs.get("name", "fake"))
+
+    monkeypatch.setenv("WORMENV_SHARED", str(tmp_path / "no_shared"))
+    monkeypatch.setenv("WORMENV_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(initial, "_TANGLE_CACHE", {})
+    monkeypatch.setattr(initial, "tangled_blob", fake_blob)
+    env = gym.make("WormUntangle-v0", duration=0.002)
+    starts = []
+    for seed in (0, 1):
+        _, info = env.reset(seed=seed)
+        starts.append(env.unwrapped.simulator.positions)
+        assert info["total_contact_link"] > 1.0
+    assert calls == [21]                                   # made once: at make, not per reset
+    assert np.array_equal(starts[0], starts[1])             # the same tangle every episode
+    assert np.allclose(starts[0], tangle.positions)
+    first = []
+    for seed in (0, 1, 1):
+        env.reset(seed=seed)
+        first.append(env.step(np.zeros(2, np.float32))[0])
+    assert not np.array_equal(first[0], first[1])           # episodes differ by the seed
+    assert np.array_equal(first[1], first[2])
 
 
 def test_render_rgb_array():
@@ -172,8 +253,13 @@ def test_observation_table_against_numpy():
     row = world.stats.contact_link[0]
     assert obs[53:56] == pytest.approx([row.sum(), row.max(), np.sum(row >= 0.5)], abs=1e-5)
     assert obs[56] == pytest.approx(world.stats.total_contact_link, abs=1e-5)
+    assert obs[57] == pytest.approx(world.stats.tangled_fraction, abs=1e-6)
     assert obs[58] == pytest.approx(20 / env.max_steps)
     assert obs[59:61] == pytest.approx([1.0, 0.5])
+    dish = env.simulator.scene.dish_radius
+    assert obs[61:64] == pytest.approx([head[0] / dish, head[1] / dish, head[2] / scale],
+                                       abs=1e-6)
+    assert obs.size == 16 + 3 * (8 + 8) == env.observation_space.shape[0]
 
 
 def test_untangle_success_terminates_with_bonus():
