@@ -49,19 +49,19 @@ def test_fit_recovers_alpha_lambda_v_within_10_percent(long_track):
 
 
 def test_fit_recovers_the_fast_tangling_gait_within_10_percent():
-    """Sec. 2.5's purple diamond (v = 900 mm/s, alpha = 250/s, lambda = 20/s), filmed at
-    1000 frames/s with 0.01 mm jitter and filtered at 3 ms: the same estimator, a gait 30 times
-    faster."""
+    """Sec. 2.5's purple diamond (v = 900 mm/s, alpha = 250/s, lambda = 20/s, D_R = 7/s),
+    filmed at 1000 frames/s with 0.01 mm jitter and filtered at 3 ms: the same estimator, a
+    gait 30 times faster. (gamma and R are ratios of the estimates, so their errors add.)"""
     alpha, lam, speed, dt, duration = 250.0, 20.0, 900.0, 0.001, 60.0
-    h = simulate_heads(chirality_number(alpha, lam), speed / alpha, noise=0.005,
+    h = simulate_heads(chirality_number(alpha, lam), speed / alpha, noise=7.0 / alpha,
                        t=alpha * duration, dt=alpha * dt, seed=7)
     xy = h.position[0] + 0.01 * np.random.default_rng(3).standard_normal(h.position[0].shape)
     e = estimate_gait(xy, dt, cutoff=0.003, spacing=3.3)
     assert e.alpha == pytest.approx(alpha, rel=0.10)
     assert e.flip_rate == pytest.approx(lam, rel=0.10)
     assert e.speed == pytest.approx(speed, rel=0.10)
-    assert e.gamma == pytest.approx(chirality_number(alpha, lam), rel=0.10)
-    assert e.loop_number == pytest.approx(speed / (alpha * 3.3), rel=0.10)
+    assert e.gamma == pytest.approx(chirality_number(alpha, lam), rel=0.15)
+    assert e.loop_number == pytest.approx(speed / (alpha * 3.3), rel=0.15)
 
 
 def test_estimates_depend_weakly_on_the_cutoff(long_track):
