@@ -63,9 +63,16 @@ def stability_bound(worm, wall_stiffness: float = 0.0, vertex_contact: bool = Fa
     stretching springs EA / l0 (the chain's top mode has omega^2 = 4 EA / (l0 m)), the wall
     (``wall_stiffness``) and link-link contact at the onset of overlap: one pair's force
     w dV/dp (sec. 2.2.1, w ~ l0^2) has stiffness K l0^2 / (2 h_eff) in the separation. The
-    ``paper`` model splits it half and half over the four end vertices; counted once per vertex
-    this covers the two to four pairs a vertex of two parallel worms takes part in. The
-    ``segment`` model can put a pair's whole force on one vertex (closest point at a link end),
+    ``paper`` model splits it half and half over the four end vertices and is counted once per
+    vertex: the bound then admits the authors' dt of 0.373 ms (paper-slow: 0.418 ms), which is
+    the definition of the reference run. It is not a strict bound: every vertex is an end of two
+    links, so when two worms lying side by side move against each other each pair's separation
+    changes by twice a vertex's displacement, the mode has omega^2 = 2 k_c / m (a
+    finite-difference Hessian of two parallel worms agrees to 1 %) and omega dt reaches about
+    2.16 at the paper's dt (counting it twice would give a bound of 0.32 ms and refuse the
+    authors' step). In 8-worm runs the exact omega_max dt of the whole system, sampled every
+    10 frames, stayed at 0.8-2.0; the steps that go beyond are caught by the run-time retry
+    in substeps below. The ``segment`` model can put a pair's whole force on one vertex (closest point at a link end),
     and a vertex at a crossing is the closest point of up to four pairs: counted four times.
     Vertex contact adds K l0^2 / (2 h_eff,v). Deep overlaps stiffen the contact by
     1 + 3 p0 p^2; a step that goes there is caught at run time and retried in substeps
