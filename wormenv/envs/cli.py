@@ -33,6 +33,9 @@ def _play(args) -> int:
     if args.episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {args.episodes}")
     kwargs = _kwargs(args.set)
+    worm_env = args.env != "MeanFieldTangle-v0"
+    if worm_env and args.gamma is not None and "gamma" not in kwargs:
+        kwargs["gamma"] = args.gamma          # the scripted worms run the same gait
     render = "rgb_array" if args.gif else None
     env = gym.make(args.env, render_mode=render, **kwargs)
     if args.policy:
@@ -41,8 +44,11 @@ def _play(args) -> int:
         name = f"policy {args.policy}"
     else:
         from agents import ChiralityGait
-        policy = ChiralityGait.for_env(env, args.gamma)
-        name = f"gait gamma = {args.gamma:g}"
+        gamma = args.gamma
+        if gamma is None:     # the env's own gait: its gamma kwarg or the preset's
+            gamma = env.unwrapped.world.params.drive.gamma if worm_env else 2.0
+        policy = ChiralityGait.for_env(env, gamma)
+        name = f"gait gamma = {gamma:g}"
     keys = ("winding_count", "total_contact_link", "tangled_fraction", "success", "unstable")
     frames, returns = [], []
     for episode in range(args.episodes):
@@ -77,7 +83,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("play", help="run a scripted gait or a trained policy in an env",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--env", default="MeanFieldTangle-v0")
-    p.add_argument("--gamma", type=float, default=2.0, help="chirality number of the gait")
+    p.add_argument("--gamma", type=float, default=None,
+                   help="chirality number of the gait (default 2 in MeanFieldTangle-v0; in the "
+                        "worm envs it is also given to the scripted worms, default theirs)")
     p.add_argument("--policy", help="a run folder or model.zip from train.ppo (instead of a gait)")
     p.add_argument("--episodes", type=int, default=5)
     p.add_argument("--seed", type=int, default=0, help="first episode's seed")
