@@ -17,7 +17,10 @@ with the same Box(-1, 1, (2,)) head command. Rewards, per control step, with s =
           + s w_l dC_i - c_e |a_i|^2        per-agent terms (own contact link, effort)
           + b [success_i]                   untangle only
 
-and every term is in ``infos[agent]``. All agents end together: ``terminations`` on a numerical
+and every term is in ``infos[agent]``. With ``success="agent"`` (default) the bonus is paid on
+every step that worm i has no tangle-graph edge, since agents do not leave the episode one by one
+(their worms stay in the dish); with ``success="all"`` it is paid once, to every agent, on the
+step the graph loses its last edge. All agents end together: ``terminations`` on a numerical
 blow-up (``info["unstable"]``) or, in the untangle task, when the tangle graph has no edge left;
 ``truncations`` after ``max_cycles`` steps (default: ``duration`` / ``control_dt``, alpha t = 100).
 Arguments are those of ``WormTangleEnv`` (``agent`` excepted) plus ``max_cycles``.
