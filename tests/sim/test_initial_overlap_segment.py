@@ -11,7 +11,7 @@ import pytest
 
 from wormenv.params import preset
 from wormenv.sim import Fidelity, Simulator
-from wormenv.sim.initial import load_mat, reference_dir
+from wormenv.sim.initial import load_mat, reference_dir, relax_overlaps
 
 REFERENCE = reference_dir() / "21_worms_tangled_IC.mat"
 
@@ -53,3 +53,23 @@ def test_authors_tangle_refused_by_accurate_fidelity_but_runs_with_paper_contact
     sim = Simulator.from_preset("paper-fast", ic=ic, seed=0, fidelity="paper")
     sim.step(20)
     assert np.all(np.isfinite(sim.positions))
+
+
+@pytest.mark.skipif(not REFERENCE.is_file(), reason="reference data not present")
+def test_relaxed_tangle_runs_under_segment_contact_and_keeps_its_tangle():
+    from wormenv.topology import tangle_stats
+
+    ic = load_mat(REFERENCE)
+    params = preset("paper-slow")
+    relaxed = relax_overlaps(ic, params.worm)
+    moved = np.linalg.norm(relaxed.positions - ic.positions, axis=-1)
+    assert moved.max() < params.worm.radius          # a nudge, not a new layout
+    before = tangle_stats(ic.positions, 0.625).total_contact_link
+    after = tangle_stats(relaxed.positions, 0.625).total_contact_link
+    assert after == pytest.approx(before, abs=0.05)   # no strand passed through another
+    sim = Simulator(params, relaxed, scene="free", fidelity="accurate", seed=0)
+    sim.step(200)
+    # unrelaxed, the contact released ~4 m/s; relaxed, speeds stay at the drive's scale
+    assert np.linalg.norm(sim.velocities, axis=-1).max() < 1000.0
+    with pytest.raises(ValueError, match="max_iter"):
+        relax_overlaps(ic, params.worm, max_iter=1)

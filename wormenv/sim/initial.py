@@ -532,3 +532,62 @@ def tangled_blob(n_worms: int, worm_params: WormParams | None = None,
     if np.max(np.hypot(blob[..., 0], blob[..., 1])) > release_radius:
         raise ValueError(f"release_radius={release_radius:.4g} mm does not hold the blob")
     return InitialCondition(blob, release_radius, name)
+
+
+# --- relaxing a start for closest-point contact -------------------------------------------------
+def relax_overlaps(ic, worm_params: WormParams | None = None, *, min_gap: float | None = None,
+                   max_iter: int = 20_000, name: str | None = None) -> InitialCondition:
+    """The start ``ic`` moved just far enough that no two links' tubes interpenetrate.
+
+    A layout made for the authors' midpoint contact (the 21-worm tangle: closest points of two
+    links 0.79 mm = 1.58 h apart) starts deep in the overlap of closest-point (``segment``)
+    contact, which `Simulator` refuses. This is the overdamped gradient flow of the elastic
+    energy (stretching and bending) plus the segment contact energy of sec. 2.2.1, x += mu F
+    with mu = 1 / (the stiffest linear spring) and no vertex moving more than h / 50 per
+    iteration, stopped once every closest-point gap (links of one worm within 2 h_eff along it
+    excepted, as in the model) is at least ``min_gap`` (default 2.02 h: just above the
+    simulator's limit of 2 h). Small steps of a force that repels at any angle cannot carry one
+    centreline through another, so the topology of the tangle is kept. Raises ValueError if
+    ``max_iter`` iterations do not get there. The dish radius and the name carry over
+    (``name`` overrides it).
+    """
+    from wormenv.sim import contact as ct
+    from wormenv.sim import elastic as el
+    from wormenv.sim import grid as gr
+    from wormenv.sim.simulator import MIN_INITIAL_SEGMENT_GAP, _segment_gaps
+
+    worm = WormParams() if worm_params is None else worm_params
+    if not isinstance(worm, WormParams):
+        raise ValueError(f"worm_params must be a WormParams, got {type(worm).__name__}")
+    dish_radius, base = getattr(ic, "dish_radius", None), getattr(ic, "name", "array")
+    x = as_worm_positions("ic", getattr(ic, "positions", ic)).copy()
+    max_iter = check_int("max_iter", max_iter, lo=1, hi=10_000_000)
+    target = (1.01 * MIN_INITIAL_SEGMENT_GAP * worm.radius if min_gap is None
+              else check_positive("min_gap", min_gap))
+    h_eff, l0 = worm.link_contact_radius, worm.edge_length
+    if target >= 2.0 * h_eff:
+        raise ValueError(f"min_gap must be below the contact range 2 h_eff = {2 * h_eff:.4g} mm,"
+                         f" got {target:.4g}")
+    exclude = max(1, int(math.ceil(2.0 * h_eff / l0 - 1e-9)))
+    k_lin = (4.0 * worm.stretching_stiffness / l0
+             + 4.0 * worm.contact_stiffness * l0 ** 2 / (2.0 * h_eff))
+    mu, cap = 1.0 / k_lin, worm.radius / 50.0
+    forces = np.zeros_like(x)
+    for _ in range(max_iter):
+        longest = float(np.linalg.norm(np.diff(x, axis=1), axis=-1).max())
+        pairs = gr.link_pairs(x, 2.0 * h_eff + longest, 0.0, exclude)
+        gaps = _segment_gaps(x, pairs, 2.0 * h_eff) if pairs.shape[0] else np.full(1, np.inf)
+        if float(gaps.min()) >= target:
+            return InitialCondition(x, dish_radius, base if name is None else name)
+        forces.fill(0.0)
+        el.stretching_forces(x, l0, worm.stretching_stiffness, forces)
+        el.bending_forces(x, l0, worm.bending_stiffness, forces)
+        ct.segment_link_contact(x, pairs, worm.contact_stiffness, h_eff,
+                                worm.contact_stiffening, forces)
+        move = mu * forces
+        largest = float(np.sqrt((move ** 2).sum(axis=-1)).max())
+        if largest > cap:
+            move *= cap / largest
+        x += move
+    raise ValueError(f"max_iter={max_iter}: the closest-point gaps are still below "
+                     f"{target:.4g} mm (smallest {float(gaps.min()):.4g} mm)")

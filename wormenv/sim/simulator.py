@@ -302,8 +302,8 @@ class Simulator:
                         f"ic: worms {a} and {b} overlap under segment contact (closest points "
                         f"{gaps[i]:.3f} mm apart, below {limit:.3f} mm = "
                         f"{MIN_INITIAL_SEGMENT_GAP:g} h; overlap p = {p:.2f}): the contact would "
-                        f"throw them apart; relax the initial condition under segment contact "
-                        f"first or use contact_model='paper'")
+                        f"throw them apart; relax it first with "
+                        f"wormenv.sim.initial.relax_overlaps or use contact_model='paper'")
 
     # ------------------------------------------------------------------ random numbers
     def _draw_block(self):
