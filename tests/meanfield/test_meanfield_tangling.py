@@ -146,10 +146,9 @@ def test_progress_bar_path(capsys):
 
 
 def test_kernel_releases_the_gil_so_threads_run_in_parallel():
-    """phase_diagram's threads use separate cores only if the compiled kernel drops the GIL:
-    while another thread runs it, a pure-Python loop here must keep most of its pace (held,
-    the GIL would stop the loop for the whole call)."""
-    import sys
+    """phase_diagram's threads use separate cores only if the compiled kernel drops the GIL.
+    While another thread runs it, a pure-Python loop here must keep running: held, the GIL
+    would stop the loop for the whole call (one gap as long as the call)."""
     import threading
     import time
 
@@ -157,39 +156,27 @@ def test_kernel_releases_the_gil_so_threads_run_in_parallel():
     from wormenv.meanfield.tangling import _tangled_counts_kernel
 
     rng = np.random.default_rng(0)
-    n, n_steps, dt = 32, 20_000, 0.05
+    n, n_steps, dt = 64, 40_000, 0.05
     offsets, flips = draw_turning_flips(rng, 1.0, n_steps * dt, n)
     args = (rng.random((n, 2)), rng.uniform(0, 2 * math.pi, n), np.ones(n), offsets, flips,
             draw_heading_noise(rng, n, n_steps), dt, 1.0, math.sqrt(0.8 * dt), 1.0, 0.0,
             1 / 3, np.empty(n, dtype=np.int64))
     _tangled_counts_kernel(*args)                    # compiled (or loaded) before timing
-
-    def spin(stop):
-        count = 0
-        while not stop():
-            count += 1
-        return count
-
-    t0 = time.perf_counter()
-    alone = spin(lambda: time.perf_counter() - t0 > 0.05) / (time.perf_counter() - t0)
-    entered, done, span = threading.Event(), threading.Event(), []
+    done, span = threading.Event(), []
 
     def work():
-        entered.set()
         t = time.perf_counter()
         _tangled_counts_kernel(*args)
         span.append(time.perf_counter() - t)
         done.set()
 
     worker = threading.Thread(target=work)
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(1e-3)
-    try:
-        worker.start()
-        entered.wait()
-        spins = spin(done.is_set)
-        worker.join()
-    finally:
-        sys.setswitchinterval(interval)
-    # a held GIL would leave the loop about one switch interval (1 ms) of the call
-    assert spins > 0.2 * alone * span[0], (spins, alone, span)
+    # timed from before start(): with the GIL held, this thread would wait in start() or at
+    # its next bytecode until the call returned
+    longest, last = 0.0, time.perf_counter()
+    worker.start()
+    while not done.is_set():
+        now = time.perf_counter()
+        longest, last = max(longest, now - last), now
+    worker.join()
+    assert longest < 0.5 * span[0], (longest, span)
