@@ -22,7 +22,16 @@ def test_docs_have_examples():
 
 @pytest.mark.parametrize("index", range(len(_blocks())))
 def test_docs_example_runs(index, capsys):
-    exec(compile(_blocks()[index], f"{DOC.name}[{index}]", "exec"), {})
+    scope = {}
+    exec(compile(_blocks()[index], f"{DOC.name}[{index}]", "exec"), scope)
+    # what the examples say they show
+    if "tangling_index(2.0, 1.09" in _blocks()[index]:
+        assert scope["T"] > 2.0                      # "tangles (T > 2)"
+    if "fit = estimate_gait(" in _blocks()[index]:
+        fit = scope["fit"]
+        assert abs(fit.alpha / scope["alpha"] - 1) < 0.1
+        assert abs(fit.flip_rate / scope["lam"] - 1) < 0.1
+        assert abs(fit.speed / scope["v"] - 1) < 0.1
 
 
 @pytest.mark.parametrize("name", MODULES)
