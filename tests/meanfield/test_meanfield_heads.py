@@ -114,3 +114,16 @@ def test_rotation_moment_bad_input():
         rotation_index_moment(1.0, -1.0)
     with pytest.raises(ValueError, match="noise"):
         rotation_index_moment(1.0, 1.0, noise=float("nan"))
+
+
+def test_initial_turning_sign_is_fair_so_the_mean_heading_stays_zero():
+    """Sec. 2.3.1-2.3.2: S(0) is a fair coin, so E[theta(t)] = alpha int E[(-1)^S] = 0. With
+    gamma = 5 a head rarely flips by t = 5, so a biased start would show as a mean turn of
+    about t times the bias."""
+    h = simulate_heads(5.0, 1.0, noise=0.4, t=5.0, n=8000, dt=0.5, seed=21)
+    start = h.turning[:, 0].astype(float)
+    assert abs(start.mean()) < 4 / math.sqrt(start.size)
+    theta = h.theta[:, -1]
+    assert abs(theta.mean()) < 4 * theta.std(ddof=1) / math.sqrt(theta.size)
+    # and the turning really follows the sign: heads starting with +1 turned left on average
+    assert theta[start > 0].mean() > 3.0 and theta[start < 0].mean() < -3.0
