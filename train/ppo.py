@@ -22,6 +22,8 @@ from pathlib import Path
 
 import yaml
 
+from wormenv.envs.cli import parse_assignment
+
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "ppo.yml"
 
 
@@ -32,14 +34,12 @@ def load_hyperparams(env_id: str, path=HYPERPARAMS, overrides=()) -> dict:
         raise ValueError(f"env must be one of {sorted(table)} (blocks of {path}), got {env_id!r}")
     config = copy.deepcopy(table[env_id])
     for item in overrides:
-        if "=" not in item:
-            raise ValueError(f"--set takes key=value, got {item!r}")
-        key, value = item.split("=", 1)
+        key, value = parse_assignment(item)
         node = config
         *parents, leaf = key.split(".")
         for p in parents:
             node = node.setdefault(p, {})
-        node[leaf] = yaml.safe_load(value)
+        node[leaf] = value
     return config
 
 

@@ -1,6 +1,7 @@
 """MeanFieldTangle-v0: the winding tracker against brute force, Gymnasium conventions, verdicts."""
 from __future__ import annotations
 
+import functools
 import math
 
 import gymnasium as gym
@@ -144,8 +145,10 @@ def test_bad_kwargs_fail_at_make(kwargs, name):
         gym.make("MeanFieldTangle-v0", **kwargs)
 
 
-def mean_count(gamma, episodes=200, **kwargs):
-    env = MeanFieldTangleEnv(**kwargs)
+@functools.lru_cache(maxsize=None)
+def mean_count(gamma, episodes=200):
+    """Mean and s.e. of the final count over seeds 0..episodes-1 (shared by two tests)."""
+    env = MeanFieldTangleEnv()
     gait = ChiralityGait.for_env(env, gamma)
     counts = []
     for seed in range(episodes):

@@ -9,16 +9,18 @@ from __future__ import annotations
 import argparse
 
 
-def _kwargs(items) -> dict:
+def parse_assignment(item: str) -> tuple[str, object]:
+    """``"key=value"`` as (key, value), the value read as YAML (``--set`` of play and train.ppo)."""
     import yaml
 
-    out = {}
-    for item in items:
-        if "=" not in item:
-            raise ValueError(f"--set takes key=value, got {item!r}")
-        key, value = item.split("=", 1)
-        out[key] = yaml.safe_load(value)
-    return out
+    if "=" not in item:
+        raise ValueError(f"--set takes key=value, got {item!r}")
+    key, value = item.split("=", 1)
+    return key, yaml.safe_load(value)
+
+
+def _kwargs(items) -> dict:
+    return dict(parse_assignment(item) for item in items)
 
 
 def _play(args) -> int:
