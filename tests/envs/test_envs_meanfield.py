@@ -126,6 +126,34 @@ def test_episode_conventions_and_reward_terms():
     assert info["time"] == pytest.approx(unwrapped.duration)
 
 
+@pytest.mark.parametrize("control_speed", [False, True])
+def test_observation_table_against_numpy(control_speed):
+    env = MeanFieldTangleEnv(control_speed=control_speed, lattice="triangular")
+    env.reset(seed=4)
+    gait = ChiralityGait.for_env(env, 3.0, seed=4)
+    for _ in range(60):
+        action = gait.act()
+        obs, *_, info = env.step(action)
+    obs = obs.astype(np.float64)
+    k, head = env.n_nearest, np.array([env._x, env._y])
+    c, s = math.cos(env._theta), math.sin(env._theta)
+    assert obs[:2] == pytest.approx([c, s], abs=1e-6)
+    n_act = 2 if control_speed else 1
+    assert obs[2:2 + n_act] == pytest.approx(action, abs=1e-6)
+    rest = obs[2 + n_act:]
+    assert rest.size == 4 * k + 2 == env.observation_space.shape[0] - 2 - n_act
+    # the k nearest lattice points, in the head frame, nearest first
+    points = lattice_points("triangular", 40.0)
+    order = np.argsort(np.linalg.norm(points - head, axis=1), kind="stable")[:k]
+    rel = (points[order] - head) @ np.array([[c, -s], [s, c]])
+    assert rest[:2 * k] == pytest.approx(rel.ravel(), abs=1e-5)
+    w, d = brute_force_winding(env._tracker.path[:env._tracker.n_path], points[order])
+    assert rest[2 * k:3 * k] == pytest.approx(np.clip(w, -8, 8), abs=1e-5)
+    assert rest[3 * k:4 * k].tolist() == (d < env.contact_threshold).astype(float).tolist()
+    assert rest[4 * k] == pytest.approx(info["winding_count"] / 10)
+    assert rest[4 * k + 1] == pytest.approx(60 / env.max_steps)
+
+
 def test_nan_action_is_safe():
     env = MeanFieldTangleEnv()
     env.reset(seed=0)

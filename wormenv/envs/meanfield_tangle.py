@@ -56,11 +56,13 @@ class MeanFieldTangleEnv(FrameRenderer, gym.Env):
     | 0, 1           | head direction (cos theta, sin theta), world frame  | [-1, 1]     |
     | 2              | last turning command a_0                            | [-1, 1]     |
     | (3)            | last speed command a_1 (``control_speed`` only)     | [-1, 1]     |
-    | next 2k        | the k nearest obstacles, (x, y) in the head frame   | [-k, k]     |
+    | next 2k        | the k nearest obstacles, (x, y) in the head frame   | +-(c + 3)   |
     | next k         | their running winding W_p (turns, eq. 12, signed)   | [-8, 8]     |
     | next k         | 1 if the path has touched them (< r), else 0        | {0, 1}      |
     | next 1         | count N = sum_p Theta(cW_p - 1) so far, over 10     | [0, 1e3]    |
     | last           | elapsed fraction of the episode                     | [0, 1]      |
+
+    (c = ceil(sqrt k): the k nearest lattice points lie within it; +-6 at k = 8.)
 
     ## Rewards
     Per control step: ``reward_winding`` = N(t) - N(t - dt) (the increase of eq. 13's count; it
