@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -118,12 +119,17 @@ def _tangle_radius(args) -> int:
     fig, ax = plt.subplots(figsize=(4.5, 3.4), dpi=150)
     ax.step(radii / h, t_c, where="post", color="tab:purple")
     h_eff = WormParams().link_contact_radius_factor
-    ax.axvline(h_eff, color="0.6", ls="--", lw=1)
-    ax.text(h_eff, ax.get_ylim()[1] * 0.95, r" $h_{\rm eff}$", va="top", color="0.4")
+    ax.axvline(h_eff, color="0.5", ls="--", lw=1,
+               label=rf"$r = h_{{\rm eff}} = {h_eff:g}\,h$ (simulated contact)")
+    ax.legend(loc="best", fontsize=8)           # where it hides least of the staircase
     ax.set_xlabel(r"tube radius $r / h$")
     ax.set_ylabel(r"total contact link per worm $T_c$")
     ax.set_xlim(0, rmax / h)
-    ax.set_title(f"{data.positions.shape[1]} worms, frame {k}", fontsize=9)
+    top = 1.08 * max(float(t_c.max()), 0.5)
+    ax.set_ylim(-0.03 * top, top)               # T_c >= 0: the zero line just above the axis
+    name = Path(data.source).name if data.source else "centrelines"
+    ax.set_title(f"{name}: {data.positions.shape[1]} worms, frame {k} of {data.n_frames}",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(args.out)
     plt.close(fig)
