@@ -76,6 +76,39 @@ def test_default_env_steps_with_finite_float32_observations():
     assert info["time"] == pytest.approx(5 * env.unwrapped.world.control_dt)
 
 
+def test_kwargs_reach_the_simulator():
+    from wormenv.params import preset
+
+    env = WormTangleEnv(alpha=50.0, head_force=30.0, control_dt=10.2 * preset("paper-slow").dt,
+                        scene="free", gamma=0.5, **SMALL)
+    env.reset(seed=0)
+    drive = env.world.params.drive
+    assert (drive.alpha, drive.force, drive.gamma) == (50.0, 30.0, 0.5)
+    assert env.world.force_max == 60.0 and env.world.alpha_max == 50.0
+    assert env.world.substeps == 10                       # rounded to whole dt
+    assert env.world.control_dt == pytest.approx(10 * env.simulator.dt)
+    assert env.simulator.scene.kind == "free"
+    assert env.gait_spec["alpha"] == 50.0
+
+
+def test_vertical_head_force_is_an_optional_third_action():
+    # a_2 = +1 pushes the agent's head up, -1 down (onto the dish floor)
+    def head_height(a2):
+        env = WormTangleEnv(vertical_force=True, vertical_max=None, **SMALL)
+        assert env.action_space.shape == (3,) and env.observation_space.shape == (65,)
+        assert env.gait_spec["action"][2] == 0.0
+        env.reset(seed=0)
+        for _ in range(4):
+            obs, *_ = env.step(np.array([0.0, 0.0, a2], np.float32))
+        assert obs[59:62].tolist() == [0.0, 0.0, a2]          # last action, three entries
+        return env.simulator.positions[0, -1, 2]
+
+    up, level, down = head_height(1.0), head_height(0.0), head_height(-1.0)
+    assert up > level + 1.0 and level > down              # mm, after 4 control steps (24 ms)
+    penv = worm_tangle_v0.parallel_env(vertical_force=True, **SMALL)
+    assert penv.action_space("worm_0").shape == (3,)
+
+
 def test_seeding_reproduces_and_distinguishes():
     def rollout(seed):
         env = WormTangleEnv(**SMALL)
@@ -121,7 +154,8 @@ def test_pettingzoo_bad_kwargs():
     ({"n_worms": 0}, "n_worms"), ({"gamma": -1.0}, "gamma"), ({"task": "knit"}, "task"),
     ({"fidelity": "ultra"}, "fidelity"), ({"scene": "box"}, "scene"), ({"ic": "9_worms"}, "ic"),
     ({"control_dt": 0.0}, "control_dt"), ({"agent": 8}, "agent"), ({"alpha": float("inf")}, "alpha"),
-    ({"success": "some"}, "success"), ({"render_mode": "ansi"}, "render_mode"),
+    ({"success": "some"}, "success"), ({"vertical_force": 1}, "vertical_force"),
+    ({"vertical_max": 1e9}, "vertical_max"), ({"force_max": 1e9}, "force_max"), ({"render_mode": "ansi"}, "render_mode"),
     ({"colour": "red"}, "colour"), ({"preset": "slow"}, "preset"),
 ])
 def test_bad_kwargs_fail_at_make(kwargs, name):

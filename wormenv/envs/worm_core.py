@@ -42,6 +42,8 @@ class WormEnvConfig:
     head_force: float | None = None
     alpha_max: float | None = None
     force_max: float | None = None
+    vertical_force: bool = False
+    vertical_max: float | None = None
     control_dt: float | None = None
     duration: float | None = None
     fidelity: object = "fast"
@@ -67,8 +69,10 @@ class WormEnvConfig:
             check_int("n_worms", self.n_worms, 1, 200)
         if self.gamma is not None:
             check_range("gamma", self.gamma, 1e-4, 1e4)
-        for name in ("alpha", "head_force", "alpha_max", "force_max", "control_dt", "duration",
-                     "contact_radius"):
+        if not isinstance(self.vertical_force, (bool, np.bool_)):
+            raise ValueError(f"vertical_force must be a bool, got {self.vertical_force!r}")
+        for name in ("alpha", "head_force", "alpha_max", "force_max", "vertical_max",
+                     "control_dt", "duration", "contact_radius"):
             value = getattr(self, name)
             if value is not None:
                 check_positive(name, value)
@@ -96,6 +100,11 @@ class WormEnvConfig:
         return 1.0 if self.task == "tangle" else -1.0
 
     @property
+    def n_actions(self) -> int:
+        """Turning rate, force magnitude and, with ``vertical_force``, the vertical head force."""
+        return 3 if self.vertical_force else 2
+
+    @property
     def weights(self) -> dict:
         return {"total_contact_link": self.weight_total_contact_link,
                 "tangled_fraction": self.weight_tangled_fraction,
@@ -103,14 +112,15 @@ class WormEnvConfig:
 
 
 def observation_size(config: WormEnvConfig) -> int:
-    return 16 + 3 * (config.n_body + config.n_nearest)
+    return 14 + config.n_actions + 3 * (config.n_body + config.n_nearest)
 
 
 def observation_bounds(config: WormEnvConfig):
     """(low, high) of the observation table; values are clipped into them."""
     k, b = config.n_nearest, config.n_body
     high = ([1.0, 1.0] + [10.0] * 3 + [4.0] * (3 * b) + [FAR] * (3 * k)
-            + [100.0, 100.0, 100.0] + [100.0, 1.0] + [1.0] + [1.0, 1.0] + [2.0, 2.0, 10.0])
+            + [100.0, 100.0, 100.0] + [100.0, 1.0] + [1.0] + [1.0] * config.n_actions
+            + [2.0, 2.0, 10.0])
     high = np.array(high, dtype=np.float64)
     low = -high
     start = 5 + 3 * b + 3 * k
@@ -142,6 +152,13 @@ class WormWorld:
                           else 2.0 * drive.force)
         if self.force_max <= 0:
             raise ValueError("force_max must be > 0 (the preset's head force is 0: give force_max)")
+        self.vertical_max = (config.vertical_max if config.vertical_max is not None
+                             else drive.force)
+        limit = 1e3 * max(drive.force, 1.0)     # the simulator's bound on head commands
+        for name in ("force_max", "vertical_max"):
+            if getattr(self, name) > limit:
+                raise ValueError(f"{name} must be <= {limit:.4g} uN (1000 q), "
+                                 f"got {getattr(self, name):.4g}")
         dt = self.params.dt * self._fidelity_dt_factor()
         control_dt = config.control_dt if config.control_dt is not None else DEFAULT_SUBSTEPS * dt
         self.substeps = max(1, int(round(control_dt / dt)))
@@ -221,18 +238,20 @@ class WormWorld:
         self.steps = 0
         self.unstable = False
         self.unstable_message = ""
-        self.last_action = np.zeros((self.n_worms, 2))
+        self.last_action = np.zeros((self.n_worms, self.config.n_actions))
         self._refresh()
         self.previous = self.topology_values()
 
     # ------------------------------------------------------------------ actions and stepping
     def command(self, worm: int, action) -> np.ndarray:
         """Apply a Box(-1, 1) action to ``worm``'s head; returns the clipped action used."""
-        a = np.nan_to_num(np.asarray(action, dtype=np.float64).reshape(2), nan=0.0)
+        n = self.config.n_actions
+        a = np.nan_to_num(np.asarray(action, dtype=np.float64).reshape(n), nan=0.0)
         a = np.clip(a, -1.0, 1.0)
         turn = a[0] * self.alpha_max
         force = 0.5 * (a[1] + 1.0) * self.force_max
-        self.sim.set_head_command(worm, turn, force)
+        vertical = a[2] * self.vertical_max if n == 3 else 0.0
+        self.sim.set_head_command(worm, turn, force, vertical)
         self.last_action[worm] = a
         return a
 
@@ -324,7 +343,8 @@ class WormWorld:
         drive = self.params.drive
         force_action = 2.0 * drive.force / self.force_max - 1.0
         return {"alpha": self.alpha, "control_dt": self.control_dt,
-                "action": [self.alpha / self.alpha_max, float(np.clip(force_action, -1, 1))]}
+                "action": [self.alpha / self.alpha_max, float(np.clip(force_action, -1, 1))]
+                + [0.0] * (self.config.n_actions - 2)}
 
     def render(self, width: int, height: int) -> np.ndarray:
         from wormenv.render import render_frame

@@ -28,18 +28,20 @@ class WormTangleEnv(FrameRenderer, gym.Env):
     (``agents.ChiralityGait``), gamma = 2 raises T_c and gamma = 0.1 does not (tests/envs).
 
     ## Action space
-    ``Box(-1, 1, (2,), float32)``:
+    ``Box(-1, 1, (n_a,), float32)``, n_a = 2, or 3 with ``vertical_force=True``:
 
     | index | action                 | scaling                                      |
     |-------|------------------------|----------------------------------------------|
     | 0     | turning rate of n_theta| a * ``alpha_max`` rad/s (default alpha)      |
     | 1     | head-force magnitude   | (a + 1) / 2 * ``force_max`` uN (default 2 q) |
+    | (2)   | vertical head force    | a * ``vertical_max`` uN, + up (default q)    |
 
-    The scripted gait is a = (+-alpha / alpha_max, 2 q / force_max - 1) = (+-1, 0) by default.
-    (The simulator's head command has no vertical component, so neither has the action.)
+    The scripted gait is a = (+-alpha / alpha_max, 2 q / force_max - 1) = (+-1, 0) by default
+    (and a_2 = 0). The vertical force is a control input outside eq. 11, whose drive is
+    horizontal (``Simulator.set_head_command``'s ``vertical``).
 
     ## Observation space
-    ``Box(float32, (16 + 3 (n_body + n_nearest),))``, 64 by default. Lengths in units of L / 4
+    ``Box(float32, (14 + n_a + 3 (n_body + n_nearest),))``, 64 by default. Lengths in units of L / 4
     (10 mm), velocities of alpha L / 4, vectors in the head frame (x along n_theta, z up):
 
     | index              | observation                                              |
@@ -52,7 +54,7 @@ class WormTangleEnv(FrameRenderer, gym.Env):
     | next 3             | own contact-link row: sum_j cLk_aj, max_j, #{cLk >= 1/2} |
     | next 2             | T_c, T_f                                                 |
     | next 1             | elapsed fraction of the episode                          |
-    | next 2             | last action                                              |
+    | next n_a           | last action                                              |
     | last 3             | head x, y over the dish radius (0 without dish), z       |
 
     ## Rewards
@@ -82,7 +84,9 @@ class WormTangleEnv(FrameRenderer, gym.Env):
     | ``alpha``         | preset         | turning rate alpha of the gait, 1/s                  |
     | ``head_force``    | preset         | head force q, uN                                     |
     | ``alpha_max``     | alpha          | turning rate at a_0 = 1, rad/s                       |
-    | ``force_max``     | 2 q            | force at a_1 = 1, uN                                 |
+    | ``force_max``     | 2 q            | force at a_1 = 1, uN (at most 1000 q)                |
+    | ``vertical_force``| False          | add the vertical head force a_2                      |
+    | ``vertical_max``  | q              | vertical force at a_2 = 1, uN (at most 1000 q)       |
     | ``control_dt``    | 16 dt          | seconds between actions (rounded to whole dt)        |
     | ``duration``      | 100 / alpha    | episode length, s                                    |
     | ``fidelity``      | "fast"         | simulator fidelity: "fast", "paper", "accurate"      |
@@ -116,7 +120,7 @@ class WormTangleEnv(FrameRenderer, gym.Env):
             raise ValueError(f"unknown argument(s) {unknown}; allowed: {sorted(fields)}")
         self.config = WormEnvConfig(**{**self._defaults, **kwargs})
         self.world = WormWorld(self.config)
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (self.config.n_actions,), np.float32)
         n = observation_size(self.config)
         self.observation_space = spaces.Box(self.world.low.astype(np.float32),
                                             self.world.high.astype(np.float32), (n,), np.float32)

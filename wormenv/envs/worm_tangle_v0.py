@@ -10,7 +10,7 @@
 ``env`` the AEC form with PettingZoo's order-enforcing checks.
 
 Each agent ``worm_i`` sees the observation table of ``WormTangleEnv`` from its own head and acts
-with the same Box(-1, 1, (2,)) head command. Rewards, per control step, with s = +1 (tangle) or
+with the same Box(-1, 1, (n_a,)) head command (n_a = 2, 3 with ``vertical_force``). Rewards, per control step, with s = +1 (tangle) or
 -1 (untangle):
 
     r_i = s (w_c dT_c + w_f dT_f)          shared team term (the same for every agent)
@@ -64,7 +64,7 @@ class WormTangleParallelEnv(FrameRenderer, ParallelEnv):
         n = observation_size(self.config)
         self._obs_space = spaces.Box(self.world.low.astype(np.float32),
                                      self.world.high.astype(np.float32), (n,), np.float32)
-        self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._act_space = spaces.Box(-1.0, 1.0, (self.config.n_actions,), np.float32)
         self._rng = None
 
     @functools.lru_cache(maxsize=None)
