@@ -31,6 +31,11 @@ TANGLED_IC = "21_worms_tangled_IC"
 FAR = 4.0   # where absent neighbours sit (units of L/4 = 10 mm): beyond any contact
 
 
+def _check_choice(name: str, value, choices) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+
+
 @dataclass(frozen=True)
 class WormEnvConfig:
     """Validated arguments of the worm envs (the tables of ``WormTangleEnv``'s docstring)."""
@@ -63,8 +68,7 @@ class WormEnvConfig:
     param_changes: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.task not in TASKS:
-            raise ValueError(f"task must be one of {TASKS}, got {self.task!r}")
+        _check_choice("task", self.task, TASKS)
         if self.n_worms is not None:
             check_int("n_worms", self.n_worms, 1, 200)
         if self.gamma is not None:
@@ -79,10 +83,8 @@ class WormEnvConfig:
         if isinstance(self.fidelity, str) and self.fidelity not in FIDELITIES:
             raise ValueError(f"fidelity must be one of {FIDELITIES} or a Fidelity, "
                              f"got {self.fidelity!r}")
-        if self.scene not in SCENES:
-            raise ValueError(f"scene must be one of {SCENES}, got {self.scene!r}")
-        if self.preset not in PRESETS:
-            raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {self.preset!r}")
+        _check_choice("scene", self.scene, SCENES)
+        _check_choice("preset", self.preset, sorted(PRESETS))
         if self.agent is not None:
             check_int("agent", self.agent, 0, 10_000)
         check_int("n_nearest", self.n_nearest, 1, 64)
@@ -90,8 +92,7 @@ class WormEnvConfig:
         for name in ("weight_total_contact_link", "weight_tangled_fraction",
                      "weight_own_contact_link", "effort_weight", "success_bonus"):
             check_positive(name, getattr(self, name), allow_zero=True)
-        if self.success not in SUCCESS_MODES:
-            raise ValueError(f"success must be one of {SUCCESS_MODES}, got {self.success!r}")
+        _check_choice("success", self.success, SUCCESS_MODES)
         if not isinstance(self.param_changes, dict):
             raise ValueError(f"param_changes must be a dict, got {self.param_changes!r}")
 
