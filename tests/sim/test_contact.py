@@ -125,6 +125,16 @@ def test_paper_model_matches_its_definition():
         expected_f[wb, j + 1] -= f / 2
     assert energy == pytest.approx(expected_e, rel=1e-12)
     np.testing.assert_allclose(forces, expected_f, rtol=1e-12, atol=1e-9)
+    # the authors' end rule: a vertex gets the mean of its links' forces, so each worm's end
+    # vertices (one link each) get twice their half; interior vertices and the energy unchanged
+    whole = np.zeros_like(x)
+    assert paper_link_contact(x, pairs, K, h_eff, P0, whole, True) == pytest.approx(energy,
+                                                                                     rel=1e-12)
+    ends = np.zeros(x.shape[1], dtype=bool)
+    ends[[0, -1]] = True
+    np.testing.assert_allclose(whole[:, ends], 2 * expected_f[:, ends], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(whole[:, ~ends], expected_f[:, ~ends], rtol=1e-12, atol=1e-9)
+    assert np.abs(expected_f[:, ends]).max() > 0          # the pile has end links in contact
 
 
 def crossing_links(gap, angle):

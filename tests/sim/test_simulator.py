@@ -234,6 +234,10 @@ def test_bad_input_raises_value_errors_naming_the_parameter():
         Fidelity(dt_factor=0.0)
     with pytest.raises(ValueError, match="contact_model"):
         Fidelity(contact_model="soft")
+    with pytest.raises(ValueError, match="bending"):
+        Fidelity(bending="tan")
+    with pytest.raises(ValueError, match="end_force"):
+        Fidelity(end_force="half")
     with pytest.raises(ValueError, match="n"):
         Simulator(params, x, scene="free").step(-1)
 

@@ -110,9 +110,10 @@ def closest_parameters(r0, r1, r2, d10, d11, d12, d20, d21, d22):
 
 
 @njit(cache=True)
-def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box):
+def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box, whole_end_force):
     """The body of :func:`paper_link_contact`; ``box`` as in ``grid.link_pairs_periodic``."""
     two_h = 2.0 * h_eff
+    last = x.shape[1] - 1
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
@@ -145,24 +146,34 @@ def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box):
         forces[wb, j + 1, 0] -= f0
         forces[wb, j + 1, 1] -= f1
         forces[wb, j + 1, 2] -= f2
+        if whole_end_force:
+            # a vertex's force is the mean of its links' forces: an end vertex has one link
+            for w, k, sgn in ((wa, i, 1.0), (wa, i + 1, 1.0), (wb, j, -1.0), (wb, j + 1, -1.0)):
+                if k == 0 or k == last:
+                    forces[w, k, 0] += sgn * f0
+                    forces[w, k, 1] += sgn * f1
+                    forces[w, k, 2] += sgn * f2
     return energy
 
 
 @njit(cache=True)
-def paper_link_contact(x, pairs, K, h_eff, p0, forces):
+def paper_link_contact(x, pairs, K, h_eff, p0, forces, whole_end_force=False):
     """Link-link contact as the authors coded it (sec. 2.2.1; the reference README).
 
     Energy 2 h_eff |e_i . e_j| V(p) per pair with p from the midpoint distance; force
     |e_i . e_j| dV/dp along the midpoint line, half on each end vertex of either link.
+    ``whole_end_force``: as in the authors' code, a vertex gets the mean of the forces of the
+    links it belongs to, so a worm's end vertex, which has only one link, gets the whole force
+    of its end link (the other half is added; the pair's forces then no longer cancel).
     """
-    return _paper_link_contact(x, pairs, K, h_eff, p0, forces, _open_box())
+    return _paper_link_contact(x, pairs, K, h_eff, p0, forces, _open_box(), whole_end_force)
 
 
 @njit(cache=True)
-def paper_link_contact_periodic(x, pairs, K, h_eff, p0, forces, box):
+def paper_link_contact_periodic(x, pairs, K, h_eff, p0, forces, box, whole_end_force=False):
     """:func:`paper_link_contact` with minimum-image distances in the periodic ``box`` (mm; a side
     <= 0 leaves that axis open), for pairs from ``grid.*_pairs_periodic``."""
-    return _paper_link_contact(x, pairs, K, h_eff, p0, forces, box)
+    return _paper_link_contact(x, pairs, K, h_eff, p0, forces, box, whole_end_force)
 
 
 @njit(cache=True)

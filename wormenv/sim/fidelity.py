@@ -8,8 +8,10 @@ careful:
 - ``fast``: the authors' model with friction lagged by one step (one block-tridiagonal solve
   per step, no iteration) and uniform instead of Gaussian force-noise impulses; for RL.
 - ``paper``: the authors' model and scheme: link-link contact as they coded it (midpoint
-  distance, weight |e_i . e_j|), friction implicit in the new velocity, solved by conjugate
-  gradients to a tolerance.
+  distance, weight |e_i . e_j|, an end vertex taking the whole force of its end link), their
+  turning-angle bending energy, friction implicit in the new velocity, solved by conjugate
+  gradients to a tolerance. Left out: dynamic twist (on in their code; ``twist=True``) and
+  their projection walls (``Scene(walls="projection")``).
 - ``accurate``: closest-point (``segment``) contact that does not let worms pass through each
   other, half the time step, a tighter solver tolerance, and dynamic twist (eq. 6b).
 """
@@ -20,6 +22,8 @@ from dataclasses import asdict, dataclass, replace
 from wormenv._validate import check_int, check_range
 
 CONTACT_MODELS = ("paper", "segment", "none")
+BENDING_MODELS = ("curvature", "turning-angle")
+END_FORCES = ("split", "whole")
 INTEGRATORS = ("implicit-cg", "implicit-lagged", "implicit-sweeps")
 NOISE_DISTRIBUTIONS = ("gaussian", "uniform")
 
@@ -47,6 +51,16 @@ class Fidelity:
     with the same mean and variance. Both give the white noise of eq. 6a in the limit of small
     dt (an Euler scheme keeps its weak order with any increments of matching first moments,
     Kloeden and Platen sec. 14.1); uniform numbers cost a fifth to draw.
+
+    ``bending``: ``curvature`` is E_b I |kb|^2 / (2 l0) with the curvature binormal
+    (`elastic.bending_forces`, Bergou et al.); ``turning-angle`` is the authors' form
+    E_b I phi^2 / (|e_{i-1}| + |e_i|) (`elastic.turning_angle_bending_forces`). They agree to
+    O(phi^2) and O(strain); the first stiffens without bound towards a fold-back, the second
+    stays finite there and softens as the worm stretches.
+
+    ``end_force`` (``paper`` contact only): ``split`` gives each end vertex of a link half of its
+    contact force; ``whole`` is the authors' rule, a vertex gets the mean of its links' forces,
+    so a worm's end vertex gets the whole force of its end link.
     """
 
     twist: bool = False
@@ -62,6 +76,8 @@ class Fidelity:
     max_iter: int = 200
     noise_distribution: str = "gaussian"
     substeps: int = 8
+    bending: str = "curvature"
+    end_force: str = "split"
     name: str = "custom"
 
     def __post_init__(self):
@@ -76,6 +92,10 @@ class Fidelity:
         if self.noise_distribution not in NOISE_DISTRIBUTIONS:
             raise ValueError(f"noise_distribution must be one of {NOISE_DISTRIBUTIONS}, "
                              f"got {self.noise_distribution!r}")
+        if self.bending not in BENDING_MODELS:
+            raise ValueError(f"bending must be one of {BENDING_MODELS}, got {self.bending!r}")
+        if self.end_force not in END_FORCES:
+            raise ValueError(f"end_force must be one of {END_FORCES}, got {self.end_force!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.n_edges is not None:
@@ -99,7 +119,7 @@ class Fidelity:
 
 FIDELITY_PRESETS = {
     "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
-    "paper": Fidelity(name="paper"),
+    "paper": Fidelity(bending="turning-angle", end_force="whole", name="paper"),
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
                          twist=True, name="accurate"),
 }

@@ -169,6 +169,8 @@ class Simulator:
         self.dt = p.dt * f.dt_factor
         self.twist_on = bool(f.twist)
         self.link_model = f.contact_model
+        self.bend_model = 1 if f.bending == "turning-angle" else 0
+        self.whole_end_force = f.end_force == "whole" and self.link_model == "paper"
         vc = p.vertex_contact if f.vertex_contact is None else f.vertex_contact
         self.vertex_contact_on = bool(vc)
         self.friction_on = bool(f.friction and worm.friction > 0 and self.link_model != "none")
@@ -368,12 +370,15 @@ class Simulator:
         worm, e = self.params.worm, {}
         e["stretching"] = el.stretching_forces(x, self.rest_length, worm.stretching_stiffness,
                                                forces)
-        e["bending"] = el.bending_forces(x, self.rest_length, worm.bending_stiffness, forces)
+        e["bending"] = (el.turning_angle_bending_forces(x, worm.bending_stiffness, forces)
+                        if self.bend_model == 1 else
+                        el.bending_forces(x, self.rest_length, worm.bending_stiffness, forces))
         if self.link_model != "none" or self.vertex_contact_on:
             out = np.zeros(len(ENERGY_TERMS))
             _contact_at(x, forces, out, self.K, worm.contact_stiffening, self.h_link,
                         self.h_vertex, _LINK_MODELS[self.link_model], self.vertex_contact_on,
-                        self._link_pairs, self._vertex_pairs, self._images, self._box)
+                        self._link_pairs, self._vertex_pairs, self._images, self._box,
+                        self.whole_end_force)
             if self.link_model != "none":
                 e["link_contact"] = float(out[2])
             if self.vertex_contact_on:
@@ -447,7 +452,8 @@ class Simulator:
             MAX_STEP_FRACTION * worm.radius,
             self.twist_on, tuple(self._tw_state), self._tw_scratch, self._tw_const,
             self._n_twist_normals, self.fidelity.substeps, ds.c_prime, ds.inv_denom, ds.diag,
-            ds.off, self._sub_friction_scale, self._images, self._box)
+            ds.off, self._sub_friction_scale, self._images, self._box, self.bend_model,
+            self.whole_end_force)
         (done, status, self._cursor, self._x, self._v, self._a, self._x_new,
          self._v_new, self._a_new, self._link_pairs, self._vertex_pairs,
          self.solver.last_iterations, tw_state, retried, self._images) = out
@@ -830,7 +836,7 @@ def _owners_of_flat(flat, images, n_worms, n):
 
 @njit(cache=True)
 def _contact_at(x, forces, energies, K, p0, h_link, h_vertex, link_model, vertex_on,
-                link_pairs, vertex_pairs, images, box):
+                link_pairs, vertex_pairs, images, box, whole_end_force):
     """Link and vertex contact at ``x`` into ``forces``, through the images in a periodic box."""
     periodic = box[0] > 0.0
     if periodic and (link_model != 0 or vertex_on):
@@ -840,7 +846,7 @@ def _contact_at(x, forces, energies, K, p0, h_link, h_vertex, link_model, vertex
         xc = x
         fc = forces
     if link_model == 1:
-        energies[2] = ct.paper_link_contact(xc, link_pairs, K, h_link, p0, fc)
+        energies[2] = ct.paper_link_contact(xc, link_pairs, K, h_link, p0, fc, whole_end_force)
     elif link_model == 2:
         energies[2] = ct.segment_link_contact(xc, link_pairs, K, h_link, p0, fc)
     if vertex_on:
@@ -852,14 +858,17 @@ def _contact_at(x, forces, energies, K, p0, h_link, h_vertex, link_model, vertex
 @njit(cache=True)
 def _forces_at(x, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
                link_model, vertex_on, link_pairs, vertex_pairs, wall_mode, floor_on,
-               dish_radius, k_wall, images, box):
+               dish_radius, k_wall, images, box, bend_model, whole_end_force):
     """Zero ``forces`` and add every conservative force at ``x``; energies into ``energies``."""
     forces[:] = 0.0
     energies[:] = 0.0
     energies[0] = el.stretching_forces(x, rest_length, EA, forces)
-    energies[1] = el.bending_forces(x, rest_length, EbI, forces)
+    if bend_model == 1:
+        energies[1] = el.turning_angle_bending_forces(x, EbI, forces)
+    else:
+        energies[1] = el.bending_forces(x, rest_length, EbI, forces)
     _contact_at(x, forces, energies, K, p0, h_link, h_vertex, link_model, vertex_on,
-                link_pairs, vertex_pairs, images, box)
+                link_pairs, vertex_pairs, images, box, whole_end_force)
     if wall_mode == 1:
         if floor_on:
             energies[4] = bd.floor_forces(x, h, k_wall, forces)
@@ -875,7 +884,7 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
              link_model, vertex_on, skin, link_exclude, wall_mode, floor_on, dish_radius,
              k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force, cmd_vertical,
              head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on,
-             images, box):
+             images, box, bend_model, whole_end_force):
     """One step of length ``dt`` from (x, v, a) into the buffers (xb, vb, ab), twist likewise.
 
     Returns (status, link pairs, vertex pairs, images, rebuilt, CG iterations); the state
@@ -916,7 +925,7 @@ def _attempt(x, v, a, xb, vb, ab, tw_theta, omega, alpha_w, tangent, director, r
     # 2. forces at the new positions
     _forces_at(xb, forces, energies, rest_length, EA, EbI, K, p0, h_link, h_vertex, h,
                link_model, vertex_on, new_link, new_vertex, wall_mode, floor_on,
-               dish_radius, k_wall, new_images, box)
+               dish_radius, k_wall, new_images, box, bend_model, whole_end_force)
     if twist_on:
         # frames carried to x' by parallel transport in time (into the buffers, so that a
         # failed step leaves the old ones), then the twist energy at (x', theta')
@@ -987,7 +996,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                friction_on, integrator, tol, max_iter, sweeps, friction_scale, max_move,
                twist_on, tw_state, tw_scratch, tw_const, n_twist,
                n_sub, sub_c_prime, sub_inv_denom, sub_diag0, sub_off, sub_friction_scale,
-               images, box):
+               images, box, bend_model, whole_end_force):
     """``n_steps`` steps of the scheme (see the module docstring), committed one by one.
 
     (x, v, a) is the state, (xb, vb, ab) the buffers of the next one; they are swapped at each
@@ -1021,7 +1030,7 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
             link_model, vertex_on, skin, link_exclude, wall_mode, floor_on, dish_radius,
             k_wall, noise_amp, n_force, n_twist, theta, Q, controlled, cmd_force, cmd_vertical,
             head_noise_amp, friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on,
-            images, box)
+            images, box, bend_model, whole_end_force)
         if status != 0 and n_sub > 1:
             retried += 1
             xs, vs, acc = x.copy(), v.copy(), a.copy()
@@ -1039,7 +1048,8 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
                     link_exclude, wall_mode, floor_on, dish_radius, k_wall, noise_amp,
                     n_force, n_twist, theta, Q, controlled, cmd_force, cmd_vertical,
                     head_noise_amp,
-                    friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on, ims, box)
+                    friction_on, integrator, tol, max_iter, sweeps, max_move, twist_on, ims, box,
+                    bend_model, whole_end_force)
                 if status != 0:
                     break
                 xs[:] = xb
