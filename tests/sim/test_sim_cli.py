@@ -71,3 +71,13 @@ def test_bad_input_exits_2_naming_the_option(tmp_path, capsys, extra, word):
     err = capsys.readouterr().err
     assert code == 2 and word in err
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_tangle_under_segment_contact_needs_and_gets_relaxing(tmp_path, capsys, reference_dir):
+    args = ["simulate", "--ic", "21_worms_tangled_IC", "--fidelity", "accurate", "--scene",
+            "free", "--time", "0.002", "--no-video", "--no-plot", "--quiet"]
+    code = main(args + ["--out", str(tmp_path / "refused.npz")])
+    assert code == 2 and "relax_overlaps" in capsys.readouterr().err
+    out = tmp_path / "relaxed.npz"
+    assert main(args + ["--out", str(out), "--relax-overlaps"]) == 0
+    assert np.isfinite(Trajectory.load(out).positions).all()

@@ -43,6 +43,9 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--fidelity", default="paper", help=f"one of {', '.join(FIDELITIES)}")
     p.add_argument("--scene", default="dish", help=f"one of {', '.join(SCENES)}")
+    p.add_argument("--relax-overlaps", action="store_true", dest="relax_overlaps",
+                   help="first separate interpenetrating worm tubes (initial.relax_overlaps): "
+                        "needed to start accurate (segment contact) from 21_worms_tangled_IC")
     p.add_argument("--record-every", type=float, default=None, dest="record_every",
                    help="seconds between recorded frames (default: about 200 frames)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="changes",
@@ -144,6 +147,9 @@ def simulate_command(args) -> int:
         t_alpha = 200.0 if args.t_alpha is None else check_positive("t_alpha", args.t_alpha)
         duration = t_alpha / params.drive.alpha
     ic = _initial_condition(args.ic, params, seed)
+    if getattr(args, "relax_overlaps", False):
+        from wormenv.sim.initial import relax_overlaps
+        ic = relax_overlaps(ic, params.worm)
     sim = Simulator(params, ic, scene=args.scene, fidelity=args.fidelity, seed=seed)
 
     n_steps = max(1, int(round(duration / sim.dt)))
