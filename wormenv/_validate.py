@@ -91,3 +91,10 @@ def as_curve_list(name: str, curves, *, dim: int = 3, min_points: int = 2) -> li
                          f"array, got {type(curves).__name__}") from None
     return [as_points(f"{name}[{i}]", c, dim=dim, min_points=min_points)
             for i, c in enumerate(items)]
+
+
+def check_choice(name: str, value, choices):
+    """``value`` if it is one of ``choices``; otherwise a ValueError listing them."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+    return value

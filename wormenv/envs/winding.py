@@ -25,7 +25,7 @@ from numba import njit
 
 from wormenv.meanfield.winding import (LATTICES, WINDING_TOLERANCE, lattice_geometry,
                                        lattice_points_near)
-from wormenv.meanfield.winding import _segment_distance2 as segment_distance2
+from wormenv.meanfield.winding import segment_distance2
 
 TWO_PI = 2.0 * math.pi
 

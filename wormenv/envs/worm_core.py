@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wormenv._validate import check_int, check_positive, check_range
+from wormenv._validate import check_choice, check_int, check_positive, check_range
 from wormenv.envs import observations as obs_lib
 from wormenv.envs import rewards
 from wormenv.errors import SimulationUnstable
@@ -29,11 +29,6 @@ FIDELITIES = ("fast", "paper", "accurate")
 DEFAULT_SUBSTEPS = 16
 TANGLED_IC = "21_worms_tangled_IC"
 FAR = 4.0   # where absent neighbours sit (units of L/4 = 10 mm): beyond any contact
-
-
-def _check_choice(name: str, value, choices) -> None:
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -68,7 +63,7 @@ class WormEnvConfig:
     param_changes: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        _check_choice("task", self.task, TASKS)
+        check_choice("task", self.task, TASKS)
         if self.n_worms is not None:
             check_int("n_worms", self.n_worms, 1, 200)
         if self.gamma is not None:
@@ -83,8 +78,8 @@ class WormEnvConfig:
         if isinstance(self.fidelity, str) and self.fidelity not in FIDELITIES:
             raise ValueError(f"fidelity must be one of {FIDELITIES} or a Fidelity, "
                              f"got {self.fidelity!r}")
-        _check_choice("scene", self.scene, SCENES)
-        _check_choice("preset", self.preset, sorted(PRESETS))
+        check_choice("scene", self.scene, SCENES)
+        check_choice("preset", self.preset, sorted(PRESETS))
         if self.agent is not None:
             check_int("agent", self.agent, 0, 10_000)
         check_int("n_nearest", self.n_nearest, 1, 64)
@@ -92,7 +87,7 @@ class WormEnvConfig:
         for name in ("weight_total_contact_link", "weight_tangled_fraction",
                      "weight_own_contact_link", "effort_weight", "success_bonus"):
             check_positive(name, getattr(self, name), allow_zero=True)
-        _check_choice("success", self.success, SUCCESS_MODES)
+        check_choice("success", self.success, SUCCESS_MODES)
         if not isinstance(self.param_changes, dict):
             raise ValueError(f"param_changes must be a dict, got {self.param_changes!r}")
 

@@ -69,7 +69,7 @@ def lattice_points_near(center, radius: float, lattice: str = "square") -> np.nd
 
 # --- kernels -------------------------------------------------------------------------------
 @njit(cache=True, nogil=True)
-def _segment_distance2(px, py, ax, ay, bx, by):
+def segment_distance2(px, py, ax, ay, bx, by):
     """Squared distance from p to the segment [a, b] (a zero-length segment is a point)."""
     ex = bx - ax
     ey = by - ay
@@ -128,7 +128,7 @@ def contact_winding_kernel(path, row_spacing, odd_offset, contact):
             for i in range(int(math.ceil(min(ax, bx) - r - oj)),
                            int(math.floor(max(ax, bx) + r - oj)) + 1):
                 if touched[j - j0, i - i0] == 0:
-                    if _segment_distance2(i + oj, py, ax, ay, bx, by) < r2:
+                    if segment_distance2(i + oj, py, ax, ay, bx, by) < r2:
                         touched[j - j0, i - i0] = 1
                         ci[n_contact] = i
                         cj[n_contact] = j
