@@ -421,18 +421,28 @@ def test_a_failed_step_is_carried_through_in_substeps():
 def test_force_noise_balances_drag_as_fluctuation_dissipation_predicts(distribution):
     """The centre of mass of a free worm obeys M dV = -Gamma V dt + sqrt(2 D_b L) dW (the
     viscous term and the elastic forces are internal), so Var(V) = D_b L / (Gamma M) per
-    component with M = rho A L, Gamma = gamma_d A L: the noise amplitude and the scheme."""
+    component with M = rho A L, Gamma = gamma_d A L: the noise amplitude and the scheme.
+
+    Twist likewise (eq. 6b): the elastic and viscous twist torques are internal, so the mean
+    twist rate W of a worm's n_e edges obeys n_e I dW = -n_e G W dt + sqrt(n_e 2 D_tw l0) dW_t
+    with I = rho J l0, G = gamma_d J l0: Var(W) = D_tw l0 / (n_e G I)."""
     params = passive()
     worm = params.worm
     x0 = straight(8, spacing=10.0, z=5.0)
-    fid = Fidelity(contact_model="none", friction=False, noise_distribution=distribution)
+    fid = Fidelity(contact_model="none", friction=False, noise_distribution=distribution,
+                   twist=True)
     sim = Simulator(params, x0, scene="free", fidelity=fid, seed=7)
     sim.step(1000)                                        # 4 relaxation times rho / gamma_d
-    samples = []
+    samples, rates = [], []
     for _ in range(300):
         sim.step(60)                                      # a quarter relaxation time apart
         samples.append(sim.velocities.mean(axis=1))       # (8, 3) centre-of-mass velocities
+        rates.append(sim._tw_state[1].mean(axis=1))       # (8,) mean twist rates
     samples = np.array(samples)
+    n_e, l0, J = sim.n_vertices - 1, worm.edge_length, worm.polar_moment
+    expected_rate = worm.twist_noise * l0 / (n_e * worm.skin_drag * J * l0 * worm.density * J * l0)
+    # 300 samples x 8 worms, correlated over ~4 samples: ~8 % of error (seeds 7-10: 0.87-0.97)
+    assert np.var(rates) == pytest.approx(expected_rate, rel=0.2), (np.var(rates), expected_rate)
     length = worm.edge_length * sim.n_vertices
     expected = worm.force_noise * length / (worm.skin_drag * worm.area * length
                                            * worm.density * worm.area * length)
