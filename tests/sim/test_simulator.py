@@ -89,15 +89,32 @@ def test_straight_worm_pulled_along_its_axis_stays_straight():
     assert sim.energy()["bending"] < 1e-20
 
 
-def test_bent_worm_relaxes():
-    """A 10 mm worm bent into a half circle straightens, monotonically.
+@pytest.mark.parametrize("form", ["curvature", "turning-angle"])
+def test_bent_worm_relaxes(form):
+    """A 10 mm worm bent into a half circle straightens, monotonically, with either bending
+    energy (the compiled loop and `energy()` use the same one).
 
     Its lowest bending mode has omega = (4.73 / L)^2 sqrt(E_b I / rho A) = 18 / s, but the
     viscous term damps that wavelength at about eta (4.73 / L)^2 / rho = 80 / s: an overdamped
     creep with an amplitude rate omega^2 / (80 + 11) ~ 3 / s.
     """
+    from wormenv.sim.elastic import bending_forces, turning_angle_bending_forces
+
     params = passive(worm__length=10.0, worm__n_edges=10)
-    sim = Simulator(params, arc(np.pi, worm=params.worm), scene="free", fidelity=QUIET, seed=0)
+    x0 = arc(np.pi, worm=params.worm)
+    sim = Simulator(params, x0, scene="free", fidelity=QUIET.replace(bending=form), seed=0)
+    EbI = params.worm.bending_stiffness
+    kernel = (turning_angle_bending_forces(x0, EbI, np.zeros_like(x0)) if form == "turning-angle"
+              else bending_forces(x0, params.worm.edge_length, EbI, np.zeros_like(x0)))
+    assert sim.energy()["bending"] == pytest.approx(kernel, rel=1e-12)
+    # the compiled step uses the chosen form too: the two forms differ by ~1 % at this bend
+    other = "curvature" if form == "turning-angle" else "turning-angle"
+    a = Simulator(params, x0, scene="free", fidelity=QUIET.replace(bending=form), seed=0)
+    b = Simulator(params, x0, scene="free", fidelity=QUIET.replace(bending=other), seed=0)
+    a.step(5)
+    b.step(5)
+    dv = np.abs(a.velocities - b.velocities).max()
+    assert 1e-3 * np.abs(a.velocities).max() < dv < 0.2 * np.abs(a.velocities).max()
     bending = [sim.energy()["bending"]]
     for _ in range(8):
         sim.step(500)                                        # 0.19 s
