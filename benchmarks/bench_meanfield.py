@@ -36,7 +36,7 @@ def bench_phase_diagram(n_gamma: int, n_r: int, n_traj: int, jobs: int, seed: in
           f"{cpu / steps * 1e9:.0f} ns CPU per step; load average {load:.1f})")
     print(f"  T range {pd.mean.min():.2f} .. {pd.mean.max():.2f}; "
           f"critical gamma at R = {rs[0]:.2f}, {rs[n_r // 2]:.2f}, {rs[-1]:.2f}: "
-          + ", ".join(f"{g:.3f}" for g in pd.critical_gamma()[[0, n_r // 2, -1]]))
+          + ", ".join(f"{g:.3f}" for g in pd.critical_gamma().gamma[[0, n_r // 2, -1]]))
 
 
 def bench_convergence(n_traj: int, seed: int) -> None:

@@ -39,7 +39,7 @@ def test_square_and_triangular_lattices_give_the_same_structure():
     for d in (sq, tri):
         assert np.all(np.diff(d.mean, axis=1) > 0)               # more chirality, more tangle
         assert np.all(d.mean[:, 0] < 2) and np.all(d.mean[:, -1] > 2)
-    ratio = sq.critical_gamma() / tri.critical_gamma()
+    ratio = sq.critical_gamma().gamma / tri.critical_gamma().gamma
     assert np.all(np.isfinite(ratio)) and np.all((ratio > 1.0) & (ratio < 2.0)), ratio
 
 
@@ -51,7 +51,7 @@ def test_noise_and_contact_change_the_diagram_weakly(noise, contact):
     d = phase_diagram([0.05, 0.15, 0.45, 1.35, 4.0], [2.0], noise=noise, contact=contact,
                       n_traj=600, seed=8, jobs=1)
     assert d.mean[0, 0] < 2 < d.mean[0, -1]
-    assert 0.15 < d.critical_gamma()[0] < 1.5
+    assert 0.15 < d.critical_gamma().gamma[0] < 1.5
 
 
 def test_larger_contact_never_lowers_the_count():
@@ -134,8 +134,10 @@ def test_critical_gamma_interpolates_in_log_gamma():
                      sem=np.zeros_like(mean), noise=0.4, contact=1 / 3, length=25.0,
                      lattice="square", n_traj=2, entropy=0)
     crit = d.critical_gamma()
-    assert crit[0] == pytest.approx(math.sqrt(0.1))
-    assert crit[1] == -np.inf and crit[2] == np.inf
+    assert crit.gamma[0] == pytest.approx(math.sqrt(0.1))
+    assert list(crit.side) == [0, -1, 1]
+    assert crit.gamma[1] == 0.1 and crit.gamma[2] == 10.0      # the bounds the grid gives
+    assert np.all(np.isfinite(crit.gamma))
     np.testing.assert_array_equal(d.tangles(), mean > 2)
 
 

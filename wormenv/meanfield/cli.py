@@ -38,13 +38,13 @@ def _phase_diagram(args) -> int:
     plot_phase_diagram(diagram, args.out)
     print(f"wrote {args.out}: T from {diagram.mean.min():.2f} to {diagram.mean.max():.2f}")
     crit = diagram.critical_gamma()
-    g_lo, g_hi = diagram.gammas.min(), diagram.gammas.max()
-    for r, g in zip(diagram.loop_numbers[:: max(1, len(crit) // 5)],
-                    crit[:: max(1, len(crit) // 5)]):
-        if g == -np.inf:
-            where = f"T > 2 already at gamma = {g_lo:.3g}"
-        elif g == np.inf:
-            where = f"T stays below 2 up to gamma = {g_hi:.3g}"
+    every = max(1, len(crit.gamma) // 5)
+    for r, g, side in zip(diagram.loop_numbers[::every], crit.gamma[::every],
+                          crit.side[::every]):
+        if side < 0:
+            where = f"T > 2 already at gamma = {g:.3g}"
+        elif side > 0:
+            where = f"T stays below 2 up to gamma = {g:.3g}"
         else:
             where = f"T crosses 2 at gamma = {g:.3g}"
         print(f"  R = {r:5.2f}: {where}")

@@ -63,6 +63,13 @@ GAIT_POINTS = (
 )
 
 
+class CriticalGamma(NamedTuple):
+    """Where the T = T* line crosses each R row of a phase diagram (see ``critical_gamma``)."""
+
+    gamma: np.ndarray
+    side: np.ndarray
+
+
 class TanglingIndex(NamedTuple):
     """The tangling index (eq. 13) and the standard error of that mean."""
 
@@ -176,25 +183,28 @@ class PhaseDiagram:
         """Boolean grid: T > T* = 2 (eq. 14)."""
         return self.mean > CRITICAL_TANGLING_INDEX
 
-    def critical_gamma(self) -> np.ndarray:
+    def critical_gamma(self) -> "CriticalGamma":
         """Per R, the gamma where T first rises above T* (interpolated linearly in log gamma).
 
-        A row that is above T* at the first gamma gives -inf, one that never rises above it
-        +inf (the gammas must be increasing).
+        Returns ``(gamma, side)``: ``side`` is 0 where the row crosses T* on the grid, -1 where T
+        is above T* already at the first gamma (``gamma`` then holds that first gamma, an upper
+        bound), +1 where it never rises above T* (``gamma`` holds the last gamma, a lower
+        bound). Every entry is finite; the gammas must be increasing.
         """
-        out = np.empty(self.loop_numbers.size)
+        gamma = np.empty(self.loop_numbers.size)
+        side = np.zeros(self.loop_numbers.size, dtype=np.int64)
         lg = np.log(self.gammas)
         for k, row in enumerate(self.mean):
             above = np.nonzero(row > CRITICAL_TANGLING_INDEX)[0]
             if above.size == 0:
-                out[k] = np.inf
+                gamma[k], side[k] = self.gammas[-1], 1
             elif above[0] == 0:
-                out[k] = -np.inf
+                gamma[k], side[k] = self.gammas[0], -1
             else:
                 a = above[0]
                 f = (CRITICAL_TANGLING_INDEX - row[a - 1]) / (row[a] - row[a - 1])
-                out[k] = math.exp(lg[a - 1] + f * (lg[a] - lg[a - 1]))
-        return out
+                gamma[k] = math.exp(lg[a - 1] + f * (lg[a] - lg[a - 1]))
+        return CriticalGamma(gamma, side)
 
 
 def _check_axis(name, values, lo, hi):
