@@ -442,12 +442,14 @@ def test_force_noise_balances_drag_as_fluctuation_dissipation_predicts(distribut
 
     Twist likewise (eq. 6b): the elastic and viscous twist torques are internal, so the mean
     twist rate W of a worm's n_e edges obeys n_e I dW = -n_e G W dt + sqrt(n_e 2 D_tw l0) dW_t
-    with I = rho J l0, G = gamma_d J l0: Var(W) = D_tw l0 / (n_e G I)."""
+    with I = rho J l0, G = gamma_d J l0: Var(W) = D_tw l0 / (n_e G I) (twist noise is Gaussian
+    whatever ``noise_distribution``: checked once)."""
     params = passive()
     worm = params.worm
     x0 = straight(8, spacing=10.0, z=5.0)
+    twist = distribution == "gaussian"
     fid = Fidelity(contact_model="none", friction=False, noise_distribution=distribution,
-                   twist=True)
+                   twist=twist)
     sim = Simulator(params, x0, scene="free", fidelity=fid, seed=7)
     sim.step(1000)                                        # 4 relaxation times rho / gamma_d
     samples, rates = [], []
@@ -456,10 +458,14 @@ def test_force_noise_balances_drag_as_fluctuation_dissipation_predicts(distribut
         samples.append(sim.velocities.mean(axis=1))       # (8, 3) centre-of-mass velocities
         rates.append(sim._tw_state[1].mean(axis=1))       # (8,) mean twist rates
     samples = np.array(samples)
-    n_e, l0, J = sim.n_vertices - 1, worm.edge_length, worm.polar_moment
-    expected_rate = worm.twist_noise * l0 / (n_e * worm.skin_drag * J * l0 * worm.density * J * l0)
-    # 300 samples x 8 worms, correlated over ~4 samples: ~8 % of error (seeds 7-10: 0.87-0.97)
-    assert np.var(rates) == pytest.approx(expected_rate, rel=0.2), (np.var(rates), expected_rate)
+    if twist:
+        n_e, l0, J = sim.n_vertices - 1, worm.edge_length, worm.polar_moment
+        expected_rate = worm.twist_noise * l0 / (n_e * worm.skin_drag * J * l0
+                                                 * worm.density * J * l0)
+        # 300 samples x 8 worms, correlated over ~4 samples: ~8 % of error (seeds 7-10:
+        # 0.87-0.97 of it)
+        assert np.var(rates) == pytest.approx(expected_rate, rel=0.2), (np.var(rates),
+                                                                        expected_rate)
     length = worm.edge_length * sim.n_vertices
     expected = worm.force_noise * length / (worm.skin_drag * worm.area * length
                                            * worm.density * worm.area * length)
