@@ -177,6 +177,17 @@ def test_untangle_env_starts_tangled():
         info["total_contact_link"] - unwrapped.world.previous["total_contact_link"]) <= 0
 
 
+def test_untangle_env_with_segment_contact_starts_from_the_relaxed_tangle(reference_dir):
+    # the reference tangle interpenetrates under closest-point contact, which the simulator
+    # refuses; the env relaxes it first, keeping its topology
+    env = gym.make("WormUntangle-v0", fidelity="accurate", duration=0.001)
+    obs, info = env.reset(seed=0)
+    assert np.all(np.isfinite(obs))
+    assert info["total_contact_link"] > 4.0          # 5.8 for the unrelaxed tangle at 1.25 h
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert math.isfinite(reward) and not info.get("unstable", False)
+
+
 def test_untangle_fallback_tangle_is_made_once_per_env(monkeypatch, tmp_path):
     # without ../shared the env starts from wormenv.sim.initial's generated tangle; a stand-in
     # for tangled_blob (the real one simulates ~30 s; tests/sim checks it) records the calls

@@ -172,13 +172,16 @@ class WormWorld:
         self._probe_ic()
 
     # ------------------------------------------------------------------ setup
-    def _fidelity_dt_factor(self) -> float:
+    def _fidelity(self):
         from wormenv.sim.fidelity import as_fidelity
 
         try:
-            return as_fidelity(self.config.fidelity).dt_factor
+            return as_fidelity(self.config.fidelity)
         except ValueError as exc:
             raise ValueError(f"fidelity: {exc}") from None
+
+    def _fidelity_dt_factor(self) -> float:
+        return self._fidelity().dt_factor
 
     def _initial_condition(self, rng):
         from wormenv.sim import initial
@@ -206,6 +209,10 @@ class WormWorld:
                 # simulate) is made once per env; episodes differ by the simulator's seed
                 if self._tangled is None:
                     self._tangled = initial.named_initial_condition(ic, worm)
+                    if self._fidelity().contact_model == "segment":
+                        # made for midpoint contact, the tangle's tubes interpenetrate under
+                        # closest-point contact: move them just apart, keeping the topology
+                        self._tangled = initial.relax_overlaps(self._tangled, worm)
                 return self._tangled
             return initial.named_initial_condition(ic, worm, rng=rng)
         return ic
