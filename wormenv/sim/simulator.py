@@ -41,6 +41,7 @@ from wormenv.sim.drive import (HeadDrive, advance_head_drive, head_direction, he
                               head_vertical_forces)
 from wormenv.sim.fidelity import Fidelity, as_fidelity
 from wormenv.sim.friction import friction_pairs, twist_friction_torques
+from wormenv.sim.trajectory import jsonable
 
 # A vertex moving further than this fraction of the worm radius in one step is a blow-up: at the
 # paper's speeds a head moves about 0.08 h per step.
@@ -621,7 +622,7 @@ class Simulator:
                   "rng": self.rng.bit_generator.state,
                   "bit_generator": type(self.rng.bit_generator).__name__}
         d = self.drive.state()
-        np.savez(path, header=json.dumps(_plain(header)), x=self._x, v=self._v, a=self._a,
+        np.savez(path, header=json.dumps(jsonable(header)), x=self._x, v=self._v, a=self._a,
                  normals=self._normals, uniforms=self._uniforms, link_pairs=self._link_pairs,
                  x_ref=self._x_ref, images=self._images, **{f"twist_{i}": a for i, a in enumerate(self._tw_state)},
                  vertex_pairs=self._vertex_pairs, **{f"drive_{k}": v for k, v in d.items()})
@@ -1104,15 +1105,3 @@ def _run_block(n_steps, x, v, a, xb, vb, ab, forces, energies,
     return (done, status, cursor, x, v, a, xb, vb, ab, link_pairs, vertex_pairs, iters,
             (tw_theta, omega, alpha_w, tw_theta_b, omega_b, alpha_b, tangent, director,
              ref_twist, tangent_b, director_b, ref_twist_b), retried, images)
-
-
-def _plain(value):
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return value

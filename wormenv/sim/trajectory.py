@@ -20,12 +20,12 @@ import numpy as np
 from wormenv._validate import check_int, check_positive
 
 
-def _jsonable(value):
+def jsonable(value):
     """numpy scalars and arrays to plain Python, so that meta survives JSON."""
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):
@@ -67,7 +67,7 @@ class Trajectory:
         if not isinstance(self.meta, dict):
             raise ValueError(f"meta must be a dict, got {type(self.meta).__name__}")
         self.positions, self.times, self.head_state = pos, times, head
-        self.meta = _jsonable(dict(self.meta))
+        self.meta = jsonable(dict(self.meta))
 
     # --- shape and access ---------------------------------------------------------------------
     def __len__(self) -> int:
