@@ -18,6 +18,20 @@ from numba import njit
 _TINY = 1e-300
 
 
+@njit(cache=True, inline="always")
+def edge_pair(x, w, i):
+    """The two edges meeting at interior vertex i of worm w: a = x_i - x_{i-1}, b = x_{i+1} - x_i,
+    and their lengths, as plain floats (a0, a1, a2, b0, b1, b2, |a|, |b|) for the kernels."""
+    a0 = x[w, i, 0] - x[w, i - 1, 0]
+    a1 = x[w, i, 1] - x[w, i - 1, 1]
+    a2 = x[w, i, 2] - x[w, i - 1, 2]
+    b0 = x[w, i + 1, 0] - x[w, i, 0]
+    b1 = x[w, i + 1, 1] - x[w, i, 1]
+    b2 = x[w, i + 1, 2] - x[w, i, 2]
+    return (a0, a1, a2, b0, b1, b2, math.sqrt(a0 * a0 + a1 * a1 + a2 * a2),
+            math.sqrt(b0 * b0 + b1 * b1 + b2 * b2))
+
+
 @njit(cache=True)
 def stretching_forces(x, rest_length, stiffness, forces):
     """Stretching energy E_s = (1/2) EA sum_k l0 (|e_k| / l0 - 1)^2 (sec. 2.2.1, E_s).
@@ -66,14 +80,7 @@ def bending_forces(x, rest_length, stiffness, forces):
     energy = 0.0
     for w in range(n_worms):
         for i in range(1, n_vertices - 1):
-            a0 = x[w, i, 0] - x[w, i - 1, 0]
-            a1 = x[w, i, 1] - x[w, i - 1, 1]
-            a2 = x[w, i, 2] - x[w, i - 1, 2]
-            b0 = x[w, i + 1, 0] - x[w, i, 0]
-            b1 = x[w, i + 1, 1] - x[w, i, 1]
-            b2 = x[w, i + 1, 2] - x[w, i, 2]
-            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            a0, a1, a2, b0, b1, b2, la, lb = edge_pair(x, w, i)
             if la <= _TINY or lb <= _TINY:
                 continue
             # c = a x b; D = |a||b| + a.b = |a||b| (1 + cos phi) vanishes only for a fold-back,
@@ -132,14 +139,7 @@ def turning_angle_bending_forces(x, stiffness, forces):
     energy = 0.0
     for w in range(n_worms):
         for i in range(1, n_vertices - 1):
-            a0 = x[w, i, 0] - x[w, i - 1, 0]
-            a1 = x[w, i, 1] - x[w, i - 1, 1]
-            a2 = x[w, i, 2] - x[w, i - 1, 2]
-            b0 = x[w, i + 1, 0] - x[w, i, 0]
-            b1 = x[w, i + 1, 1] - x[w, i, 1]
-            b2 = x[w, i + 1, 2] - x[w, i, 2]
-            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            a0, a1, a2, b0, b1, b2, la, lb = edge_pair(x, w, i)
             if la <= _TINY or lb <= _TINY:
                 continue
             c0 = a1 * b2 - a2 * b1

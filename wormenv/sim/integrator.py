@@ -41,6 +41,8 @@ import math
 import numpy as np
 from numba import njit
 
+from wormenv.sim.elastic import edge_pair
+
 
 # --- the discretisation ---------------------------------------------------------------------
 def vertex_lengths(n_vertices: int, edge_length: float) -> np.ndarray:
@@ -416,14 +418,7 @@ def twist_velocity_solve(x, omega, alpha, torques, inertia, drag, viscous, dt, o
             diag[e] = inertia + half * drag
             rhs[e] = inertia * (omega[w, e] + half * alpha[w, e]) + half * torques[w, e]
         for i in range(1, n_edges):
-            a0 = x[w, i, 0] - x[w, i - 1, 0]
-            a1 = x[w, i, 1] - x[w, i - 1, 1]
-            a2 = x[w, i, 2] - x[w, i - 1, 2]
-            b0 = x[w, i + 1, 0] - x[w, i, 0]
-            b1 = x[w, i + 1, 1] - x[w, i, 1]
-            b2 = x[w, i + 1, 2] - x[w, i, 2]
-            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            a0, a1, a2, b0, b1, b2, la, lb = edge_pair(x, w, i)
             cos_phi = (a0 * b0 + a1 * b1 + a2 * b2) / (la * lb) if la * lb > 0.0 else 1.0
             g = half * viscous
             diag[i - 1] += g

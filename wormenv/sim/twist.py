@@ -41,6 +41,8 @@ import math
 import numpy as np
 from numba import njit
 
+from wormenv.sim.elastic import edge_pair
+
 _TINY = 1e-300
 
 
@@ -203,14 +205,7 @@ def twist_forces(x, theta, ref_twist, rest_length, stiffness, forces, torques):
             g = stiffness * m * inv_l0                   # dE/dm_i
             torques[w, i] -= g
             torques[w, i - 1] += g
-            a0 = x[w, i, 0] - x[w, i - 1, 0]
-            a1 = x[w, i, 1] - x[w, i - 1, 1]
-            a2 = x[w, i, 2] - x[w, i - 1, 2]
-            b0 = x[w, i + 1, 0] - x[w, i, 0]
-            b1 = x[w, i + 1, 1] - x[w, i, 1]
-            b2 = x[w, i + 1, 2] - x[w, i, 2]
-            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            a0, a1, a2, b0, b1, b2, la, lb = edge_pair(x, w, i)
             if la <= _TINY or lb <= _TINY:
                 continue
             d = la * lb + a0 * b0 + a1 * b1 + a2 * b2
