@@ -9,14 +9,18 @@ from wormenv.sim.grid import (link_cutoff, link_pairs, link_pairs_periodic, vert
                               vertex_pairs_periodic)
 
 
-def brute_force(points, cutoff, exclude):
-    """All pairs of an (N, m, 3) point array closer than cutoff, as a set of tuples."""
+def brute_force(points, cutoff, exclude, box=None):
+    """All pairs of an (N, m, 3) point array closer than cutoff, as a set of tuples; with a
+    ``box``, distances are to the nearest image along the axes whose side is > 0."""
     n_worms, m = points.shape[:2]
     flat = points.reshape(-1, 3)
+    periodic = np.zeros(3, bool) if box is None else box > 0
     found = set()
     for a in range(flat.shape[0]):
-        d = np.linalg.norm(flat[a + 1:] - flat[a], axis=1)
-        for off in np.nonzero(d < cutoff)[0]:
+        r = flat[a + 1:] - flat[a]
+        if periodic.any():
+            r[:, periodic] -= box[periodic] * np.round(r[:, periodic] / box[periodic])
+        for off in np.nonzero(np.linalg.norm(r, axis=1) < cutoff)[0]:
             b = a + 1 + off
             wa, ka, wb, kb = a // m, a % m, b // m, b % m
             if wa == wb and kb - ka <= exclude:
@@ -78,23 +82,6 @@ def test_link_cutoff_covers_segment_contact():
         link_cutoff(0.625, 1.0, "bogus")
 
 
-def brute_force_periodic(points, cutoff, exclude, box):
-    n_worms, m = points.shape[:2]
-    flat = points.reshape(-1, 3)
-    periodic = box > 0
-    found = set()
-    for a in range(flat.shape[0]):
-        r = flat[a + 1:] - flat[a]
-        r[:, periodic] -= box[periodic] * np.round(r[:, periodic] / box[periodic])
-        for off in np.nonzero(np.linalg.norm(r, axis=1) < cutoff)[0]:
-            b = a + 1 + off
-            wa, ka, wb, kb = a // m, a % m, b // m, b % m
-            if wa == wb and kb - ka <= exclude:
-                continue
-            found.add((wa, ka, wb, kb))
-    return found
-
-
 @pytest.mark.parametrize("seed", range(3))
 def test_periodic_pairs_match_brute_force(seed):
     rng = np.random.default_rng(seed)
@@ -104,11 +91,11 @@ def test_periodic_pairs_match_brute_force(seed):
     mid = 0.5 * (x[:, 1:] + x[:, :-1])
     for cutoff, cell in ((1.5, 0.0), (2.5, 2.6)):
         got = link_pairs_periodic(x, cutoff, cell, 1, box)
-        want = brute_force_periodic(mid, cutoff, 1, box)
+        want = brute_force(mid, cutoff, 1, box)
         assert len(want) > 0
         assert as_set(got) == want
         assert as_set(vertex_pairs_periodic(x, cutoff, cell, 2, box)) == \
-            brute_force_periodic(x, cutoff, 2, box)
+            brute_force(x, cutoff, 2, box)
     # shifting one worm by whole periods changes nothing
     y = x.copy()
     y[1] += [9.0 * 3, -7.5, 0.0]
