@@ -337,16 +337,17 @@ async function main() {
     drawLegend(mode);
   }
 
-  // Dynamic resolution: while playing, draw fewer pixels when frames come slower than 30 per
-  // second (software GL is fill-bound); a paused view is drawn at full resolution again.
-  const fullRatio = pixelRatio, minRatio = 0.3 * fullRatio;
+  // Dynamic resolution: while playing, draw fewer pixels when frames come slower than AIM per
+  // second (software GL is fill-bound); a paused view is drawn at full resolution again. AIM sits
+  // above the 30 fps we promise because frame times scatter: aiming at 30 settles just under it.
+  const fullRatio = pixelRatio, minRatio = 0.3 * fullRatio, AIM = 36, RELAX = 55;
   function adapt() {
     const t = state.renderTimes, n = t.length;
     if (n < 5 || t[n - 5] < state.adaptedAt) return;   // judge 4 frames drawn at this size
     const interval = (t[n - 1] - t[n - 5]) / 4;
     let next = pixelRatio;
-    if (interval > 1000 / 30 && pixelRatio > minRatio) next = Math.max(minRatio, pixelRatio * Math.max(0.5, Math.sqrt(30 * interval / 1000) ** -1));
-    else if (interval < 1000 / 50 && pixelRatio < fullRatio) next = Math.min(fullRatio, pixelRatio * 1.15);
+    if (interval > 1000 / AIM && pixelRatio > minRatio) next = Math.max(minRatio, pixelRatio * Math.max(0.5, Math.sqrt(AIM * interval / 1000) ** -1));
+    else if (interval < 1000 / RELAX && pixelRatio < fullRatio) next = Math.min(fullRatio, pixelRatio * 1.1);
     if (next !== pixelRatio) { pixelRatio = next; renderer.setPixelRatio(pixelRatio); renderer.setSize(host.clientWidth, host.clientHeight); state.adaptedAt = t[n - 1]; }
   }
   function sharpen() {
