@@ -163,6 +163,11 @@ ROWS = [
         "track"),
     Row("estimate_gait dt", lambda v: meanfield.estimate_gait(TRACK, v, 0.05).alpha, 0.01, "dt",
         "scalar"),
+    # exports (wormenv.export)
+    Row("contact_degree positions", lambda v: __import__("wormenv.export", fromlist=["x"])
+        .contact_degree(v, 1.0), SCENE, "positions"),
+    Row("contact_degree r", lambda v: __import__("wormenv.export", fromlist=["x"])
+        .contact_degree(SCENE, v), 1.0, "r", "scalar"),
     # params
     Row("preset", lambda **kw: params.preset("paper-slow", **kw), None, "bogus", "kwargs"),
     # simulator (wormenv.sim)

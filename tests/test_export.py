@@ -1,7 +1,10 @@
-"""Exports read back with the libraries the other tools use: ase (extended XYZ) and meshio (VTK)."""
+"""Exports read back with the libraries the other tools use: ase (extended XYZ), vtk (.vtp)."""
 from __future__ import annotations
 
+import importlib.util
 import json
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -73,24 +76,76 @@ def test_xyz_reads_back_with_ase(tmp_path, traj):
         assert atoms.info["frame"] == f
 
 
-def test_vtk_series_reads_back_with_meshio(tmp_path, traj):
-    import meshio
+def _read_vtp(file):
+    """One .vtp frame read back by vtk's own XML PolyData reader, as numpy arrays."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
+    reader = vtkXMLPolyDataReader()
+    reader.SetFileName(str(file))
+    reader.Update()
+    poly = reader.GetOutput()
+    lines = poly.GetLines()
+    pd, cd, fd = poly.GetPointData(), poly.GetCellData(), poly.GetFieldData()
+    return {"points": vtk_to_numpy(poly.GetPoints().GetData()),
+            "n_lines": poly.GetNumberOfLines(), "n_cells": poly.GetNumberOfCells(),
+            "offsets": vtk_to_numpy(lines.GetOffsetsArray()),
+            "connectivity": vtk_to_numpy(lines.GetConnectivityArray()),
+            "point": {pd.GetArrayName(k): vtk_to_numpy(pd.GetArray(k))
+                      for k in range(pd.GetNumberOfArrays())},
+            "cell": {cd.GetArrayName(k): vtk_to_numpy(cd.GetArray(k))
+                     for k in range(cd.GetNumberOfArrays())},
+            "field": {fd.GetArrayName(k): vtk_to_numpy(fd.GetArray(k))
+                      for k in range(fd.GetNumberOfArrays())}}
+
+
+def test_vtk_series_reads_back_with_vtk(tmp_path, traj):
+    pytest.importorskip("vtkmodules.vtkIOXML", reason="vtk (export extra) reads .vtp back")
     path = export_trajectory(traj, tmp_path / "run", format="vtk", r=1.5)
     assert path.suffix == ".pvd"
     datasets = ET.parse(path).getroot().find("Collection").findall("DataSet")
-    assert [float(d.get("timestep")) for d in datasets] == pytest.approx(traj.times)
+    assert [float(d.get("timestep")) for d in datasets] == pytest.approx(traj.times, rel=1e-9)
+    assert len(datasets) == len(traj) == 4
+    worm, vertex = np.repeat(np.arange(5), 12), np.tile(np.arange(12), 5)
     for f, d in enumerate(datasets):
-        mesh = meshio.read(path.parent / d.get("file"))
-        np.testing.assert_allclose(mesh.points, traj.positions[f].reshape(-1, 3))
-        lines = mesh.cells_dict["line"]
-        assert lines.shape == (5 * 11, 2)
-        # each worm is one chain: consecutive vertices of the same worm
-        assert np.all(lines[:, 1] - lines[:, 0] == 1)
-        assert np.all(mesh.point_data["worm"][lines[:, 0]] == mesh.point_data["worm"][lines[:, 1]])
-        np.testing.assert_array_equal(mesh.point_data["contact_degree"].reshape(5, 12),
-                                      _brute_degree(traj.positions[f], 1.5))
-        np.testing.assert_allclose(mesh.point_data["radius"], 0.5)
+        assert d.get("file") == f"run/run_{f:05d}.vtp"
+        vtp = _read_vtp(path.parent / d.get("file"))
+        assert vtp["points"].shape == (5 * 12, 3)
+        np.testing.assert_array_equal(vtp["points"],
+                                      traj.positions[f].reshape(-1, 3).astype(np.float32))
+        # one polyline per worm, through its vertices tail to head, and no other cells
+        assert vtp["n_lines"] == vtp["n_cells"] == 5
+        assert vtp["offsets"].tolist() == [12 * w for w in range(6)]
+        assert vtp["connectivity"].tolist() == list(range(60))
+        assert set(vtp["point"]) == {"worm", "vertex", "radius", "contact_degree"}
+        assert vtp["point"]["worm"].tolist() == worm.tolist()
+        assert vtp["point"]["vertex"].tolist() == vertex.tolist()
+        np.testing.assert_array_equal(vtp["point"]["radius"], np.float32(0.5))
+        expected = _brute_degree(traj.positions[f], 1.5)
+        np.testing.assert_array_equal(vtp["point"]["contact_degree"].reshape(5, 12), expected)
+        assert vtp["cell"]["worm"].tolist() == list(range(5))
+        assert vtp["field"]["TimeValue"].tolist() == [traj.times[f]]
+    # the frames differ, so a stale array carried over from one frame to the next would show
+    assert not np.array_equal(_read_vtp(path.parent / datasets[0].get("file"))["points"],
+                              _read_vtp(path.parent / datasets[-1].get("file"))["points"])
+    assert any(_brute_degree(traj.positions[f], 1.5).any() for f in range(len(traj)))
+
+
+def test_vtk_missing_names_the_extra(tmp_path, traj, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "vtkmodules.vtkIOXML", None)     # as if vtk were absent
+    with pytest.raises(ImportError, match=r"pip install wormenv\[export\]"):
+        export_trajectory(traj, tmp_path / "run.pvd")
+    assert not (tmp_path / "run").exists() and not (tmp_path / "run.pvd").exists()
+    traj.save(tmp_path / "t.npz")
+    assert main(["export", str(tmp_path / "t.npz"), "--format", "vtk"]) == 2
+    assert "pip install wormenv[export]" in capsys.readouterr().err
+
+
+def test_importing_the_exporter_and_the_cli_does_not_import_vtk():
+    code = ("import sys, wormenv, wormenv.export, wormenv.cli; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('vtk', 'vtkmodules')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 def test_json_round_trip(tmp_path, traj):
@@ -105,8 +160,11 @@ def test_export_command_and_errors(tmp_path, traj, capsys):
     traj.save(tmp_path / "run.npz")
     assert main(["export", str(tmp_path / "run.npz"), "--format", "xyz"]) == 0
     assert (tmp_path / "run.xyz").read_text().startswith("60\n")
-    assert main(["export", str(tmp_path / "run.npz"), "--format", "vtk"]) == 0
-    assert (tmp_path / "run.pvd").is_file() and len(list((tmp_path / "run").glob("*.vtu"))) == 4
+    if importlib.util.find_spec("vtkmodules") is not None:      # vtk: the export extra
+        assert main(["export", str(tmp_path / "run.npz"), "--format", "vtk"]) == 0
+        assert (tmp_path / "run.pvd").is_file()
+        assert len(list((tmp_path / "run").glob("*.vtp"))) == 4
+        assert "wrote" in capsys.readouterr().out
     with pytest.raises(ValueError, match="format"):
         export_trajectory(traj, tmp_path / "run.bin")
     with pytest.raises(ValueError, match="format must be one of"):

@@ -6,11 +6,12 @@
   ``worm`` (worm id), ``vertex`` (0 the tail, n-1 the head) and ``radius`` (mm); the comment line
   carries ``Time`` (s) and ``frame``. OVITO and ``ase.io.read`` read it; in OVITO, "Create bonds"
   with a cutoff of 1.5 edge lengths draws each worm's chain of links.
-- ``"vtk"``: a VTK time series for ParaView: one ``.vtu`` file per frame (written by meshio; each
-  worm is its chain of ``line`` cells, i.e. a polyline) with per-point ``worm``, ``vertex``,
-  ``radius`` and ``contact_degree`` (how many *other* worms come within contact range 2r of that
-  vertex, r the tube radius of the tangle measures) and per-cell ``worm``, plus a ``.pvd``
-  collection at ``path`` that ParaView opens as one animated data set.
+- ``"vtk"``: a VTK PolyData time series for ParaView: one ``.vtp`` file per frame (written by
+  the ``vtk`` package's own XML PolyData writer), each worm one polyline, with per-point ``worm``,
+  ``vertex``, ``radius`` and ``contact_degree`` (how many *other* worms come within contact range
+  2r of that vertex, r the tube radius of the tangle measures), per-cell ``worm`` and the frame's
+  time as field data ``TimeValue``, plus a ``.pvd`` collection at ``path`` that ParaView opens as
+  one animated data set. ``vtk`` is the optional extra ``wormenv[export]``, imported only here.
 - ``"json"``: times, positions (mm, rounded to 0.1 um), the head state and meta in one file.
 
 >>> import numpy as np, tempfile, pathlib
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from numba import njit
@@ -66,16 +68,17 @@ def contact_degree(positions, r: float, pairs=None) -> np.ndarray:
     known (``TangleStats.touching``); else one broadphase finds them, so no all-pairs work is done.
     """
     r = check_positive("r", r)
-    x = np.asarray(positions)
-    if x.ndim != 3 or x.shape[-1] != 3:
-        raise ValueError(f"positions must have shape (N, n, 3), got {x.shape}")
-    flat, offsets = pack_curves("positions", x)
+    flat, offsets = pack_curves("positions", positions)    # finite, real, (n_i, 3) curves
+    lengths = np.diff(offsets)
+    if np.any(lengths != lengths[0]):
+        raise ValueError(f"positions must have shape (N, n, 3), every worm with the same n; "
+                         f"got worms of {sorted(set(lengths.tolist()))} vertices")
     if pairs is None:
         pairs = touching_pairs(flat, offsets, r)
     pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
     degree = np.zeros(len(flat), dtype=np.int64)
     _vertex_contact_degree(flat, offsets, pairs, (2.0 * r) ** 2, degree)
-    return degree.reshape(x.shape[0], x.shape[1])
+    return degree.reshape(len(lengths), int(lengths[0]))
 
 
 def _frames(n: int, progress: bool, desc: str):
@@ -106,29 +109,70 @@ def _write_xyz(traj, path: Path, progress: bool) -> Path:
     return path
 
 
-def _write_vtk(traj, path: Path, progress: bool, r: float | None) -> Path:
-    import meshio
+def _vtk_modules():
+    """The few vtk modules the writer needs, imported on first use: ``import vtk`` takes about a
+    second, which neither ``import wormenv`` nor the CLI should pay for."""
+    try:
+        from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+        from vtkmodules.vtkCommonCore import vtkPoints
+        from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+        from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+    except ImportError as exc:
+        raise ImportError("format 'vtk' needs the vtk package (VTK 9): "
+                          "pip install wormenv[export]  (or: pip install vtk)") from exc
+    return numpy_to_vtk, numpy_to_vtkIdTypeArray, vtkPoints, vtkCellArray, vtkPolyData, \
+        vtkXMLPolyDataWriter
 
-    n_worms, n = traj.n_worms, traj.n_vertices
-    base = np.arange(n - 1)
-    lines = np.concatenate([np.stack([w * n + base, w * n + base + 1], axis=1)
-                            for w in range(n_worms)])
-    point_data = {"worm": np.repeat(np.arange(n_worms), n).astype(np.int32),
-                  "vertex": np.tile(np.arange(n), n_worms).astype(np.int32),
-                  "radius": np.full(n_worms * n, _radius(traj))}
-    cell_worm = np.repeat(np.arange(n_worms), n - 1).astype(np.int32)
+
+def _named(numpy_to_vtk, name: str, values):
+    array = numpy_to_vtk(np.ascontiguousarray(values), deep=True)
+    array.SetName(name)
+    return array
+
+
+def _write_vtk(traj, path: Path, progress: bool, r: float | None) -> Path:
+    (numpy_to_vtk, numpy_to_vtkIdTypeArray, vtkPoints, vtkCellArray, vtkPolyData,
+     vtkXMLPolyDataWriter) = _vtk_modules()
     r = traj.contact_radius() if r is None else check_positive("r", r)
+    n_worms, n = traj.n_worms, traj.n_vertices
+    # the topology is the same in every frame: one polyline per worm through its n vertices in
+    # order (tail to head); only the points, the contact degree and the time change per frame
+    lines = vtkCellArray()
+    lines.SetData(numpy_to_vtkIdTypeArray(np.arange(n_worms + 1, dtype=np.int64) * n, deep=True),
+                  numpy_to_vtkIdTypeArray(np.arange(n_worms * n, dtype=np.int64), deep=True))
+    poly = vtkPolyData()
+    poly.SetLines(lines)
+    point_data = poly.GetPointData()
+    point_data.AddArray(_named(numpy_to_vtk, "worm", np.repeat(np.arange(n_worms), n)
+                               .astype(np.int32)))
+    point_data.AddArray(_named(numpy_to_vtk, "vertex", np.tile(np.arange(n), n_worms)
+                               .astype(np.int32)))
+    point_data.AddArray(_named(numpy_to_vtk, "radius",
+                               np.full(n_worms * n, _radius(traj), dtype=np.float32)))
+    poly.GetCellData().AddArray(_named(numpy_to_vtk, "worm", np.arange(n_worms, dtype=np.int32)))
+    writer = vtkXMLPolyDataWriter()
+    writer.SetInputData(poly)
+    writer.SetDataModeToAppended()
+    writer.EncodeAppendedDataOff()          # raw binary, zlib-compressed (the writer's default)
+
     folder = path.with_suffix("")
     folder.mkdir(parents=True, exist_ok=True)
     entries = []
     for i in _frames(len(traj), progress, "vtk"):
         frame = traj.positions[i]
-        data = dict(point_data, contact_degree=contact_degree(frame, r).reshape(-1).astype(np.int32))
-        name = folder / f"{folder.name}_{i:05d}.vtu"
-        meshio.write(name, meshio.Mesh(frame.reshape(-1, 3), [("line", lines)],
-                                       point_data=data, cell_data={"worm": [cell_worm]}))
+        points = vtkPoints()
+        points.SetData(numpy_to_vtk(frame.reshape(-1, 3).astype(np.float32), deep=True))
+        poly.SetPoints(points)
+        point_data.AddArray(_named(numpy_to_vtk, "contact_degree",   # replaces the last frame's
+                                   contact_degree(frame, r).reshape(-1).astype(np.int32)))
+        poly.GetFieldData().AddArray(_named(numpy_to_vtk, "TimeValue",
+                                            np.array([traj.times[i]], dtype=np.float64)))
+        name = folder / f"{folder.name}_{i:05d}.vtp"
+        writer.SetFileName(str(name))
+        if writer.Write() != 1:
+            raise OSError(f"vtk could not write {name}")
         entries.append(f'    <DataSet timestep="{traj.times[i]:.9g}" group="" part="0" '
-                       f'file="{folder.name}/{name.name}"/>')
+                       f'file={quoteattr(folder.name + "/" + name.name)}/>')
     path.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
                     "  <Collection>\n" + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n")
     return path
@@ -149,13 +193,13 @@ def export_trajectory(traj, path, format: str | None = None, *, r: float | None 
                       progress: bool = False) -> Path:
     """Write ``traj`` to ``path`` as ``format`` ("xyz", "vtk" or "json"; default from the suffix).
 
-    For "vtk", ``path`` is the ``.pvd`` collection and the per-frame ``.vtu`` files go to a folder
+    For "vtk", ``path`` is the ``.pvd`` collection and the per-frame ``.vtp`` files go to a folder
     of the same name beside it; ``r`` is the tube radius of the contact degree (default the
     trajectory's contact radius, h_eff = 1.25 h). Returns the path written.
     """
     path = Path(path)
     if format is None:
-        by_suffix = {v: k for k, v in SUFFIXES.items()} | {".vtu": "vtk", ".vtk": "vtk"}
+        by_suffix = {v: k for k, v in SUFFIXES.items()} | {".vtp": "vtk", ".vtk": "vtk"}
         if path.suffix.lower() not in by_suffix:
             raise ValueError(f"format is needed for path {path.name!r}: one of {FORMATS}, or a "
                              f"path ending in {', '.join(SUFFIXES.values())}")

@@ -240,7 +240,8 @@ class Trajectory:
 
     def export(self, path, format: str | None = None, **options):
         """Write the frames for OVITO / ParaView / a browser: ``format`` xyz (extended XYZ),
-        vtk (a .pvd time series) or json; see `wormenv.export.export_trajectory`."""
+        vtk (a .pvd time series of .vtp PolyData) or json; see
+        `wormenv.export.export_trajectory`."""
         from wormenv.export import export_trajectory
 
         return export_trajectory(self, path, format, **options)

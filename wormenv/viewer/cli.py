@@ -5,6 +5,7 @@ The commands live here, above both the simulator (which loads the file) and the 
 that `wormenv.export` imports nothing of the simulator."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from wormenv.export import FORMATS
@@ -61,7 +62,8 @@ def _view(args) -> int:
 
 def _register_export(subparsers) -> None:
     p = subparsers.add_parser(
-        "export", help="write a trajectory as extended XYZ (OVITO), VTK (ParaView) or JSON",
+        "export",
+        help="write a trajectory as extended XYZ (OVITO), VTK PolyData (ParaView) or JSON",
         description="Export a wormenv trajectory .npz (or an authors' .mat run) for other tools.")
     p.add_argument("file", help="a trajectory .npz (or an authors' .mat)")
     p.add_argument("--format", choices=FORMATS, required=True)
@@ -78,6 +80,10 @@ def _cli_export(args) -> int:
 
     traj = Trajectory.load(args.file)
     out = Path(args.out) if args.out else Path(args.file).with_suffix(SUFFIXES[args.format])
-    written = export_trajectory(traj, out, args.format, r=args.radius, progress=True)
+    try:
+        written = export_trajectory(traj, out, args.format, r=args.radius, progress=True)
+    except ImportError as exc:     # an optional writer (vtk) is not installed: say which, no trace
+        print(f"wormenv export: error: {exc}", file=sys.stderr)
+        return 2
     print(f"wrote {written} ({len(traj)} frames, {traj.n_worms} worms)")
     return 0
