@@ -119,3 +119,10 @@ def test_from_dict_refuses_unknown_keys():
         Params.from_dict(data)
     with pytest.raises(ValueError, match="dict"):
         Params.from_dict([1, 2])
+
+
+def test_paper_s10_is_paper_slow_with_the_calibrated_head_force():
+    slow, s10 = P.preset("paper-slow"), P.preset("paper-s10")
+    assert s10.drive.force == P.S10_HEAD_FORCE
+    assert s10.drive.force > 1.4 * slow.drive.force      # 160 mm/s against ~120
+    assert s10.replace(drive__force=slow.drive.force) == slow

@@ -290,11 +290,24 @@ def _paper_fast() -> Params:
                   vertex_contact=True)
 
 
-PRESETS = {"paper-slow": _paper_slow, "paper-fast": _paper_fast}
+# Fig. S10's 30- and 100-worm runs (squares, stars) move at v = 160 mm/s with alpha = 8.4 /s
+# (supplement sec. 2.5); their q is in no file of the authors. `benchmarks.calibrate_speed`
+# measured v(q) in the 30-worm dish (paper fidelity, gamma = 1, alpha t = 100, 2-3 seeds each,
+# 2026-12-18): 122 / 145 / 155 / 170 / 179 mm/s at q = 28 / 36 / 40.7 / 44 / 52 uN; the
+# least-squares line through them reaches 160 mm/s at q = 42.5 uN.
+S10_HEAD_FORCE = 42.5
+
+
+def _paper_s10() -> Params:
+    return Params(drive=HeadDriveParams(force=S10_HEAD_FORCE))
+
+
+PRESETS = {"paper-slow": _paper_slow, "paper-fast": _paper_fast, "paper-s10": _paper_s10}
 
 
 def preset(name: str, **changes) -> Params:
-    """The named preset (``paper-slow`` or ``paper-fast``), optionally with changes.
+    """The named preset (``paper-slow``, ``paper-fast`` or ``paper-s10``: paper-slow with the
+    head force of Fig. S10's 160 mm/s runs), optionally with changes.
 
     >>> preset("paper-slow", drive__gamma=0.125).drive.gamma
     0.125

@@ -29,7 +29,8 @@ def register(subparsers) -> None:
         description="Simulate active worms (supplement sec. 2.2-2.3) from a preset and an initial "
                     "condition; write the trajectory (.npz), the total contact link T_c(t) at "
                     "r = 1.25 h as a plot, and an animation.")
-    p.add_argument("--preset", default="paper-slow", help="parameter preset: paper-slow | paper-fast")
+    p.add_argument("--preset", default="paper-slow", help="parameter preset: paper-slow | paper-fast | paper-s10 "
+                   "(paper-slow at Fig. S10's 160 mm/s)")
     p.add_argument("--ic", default="8_worms",
                    help="initial condition: 8_worms, 30_worms, 30_worms_tight, 100_worms, "
                         "21_worms_tangled_IC, random:N (N random worms in the 8_worms dish, or "
