@@ -20,6 +20,8 @@ import numpy as np
 
 NORMALIZER_FILE = "vecnormalize.npz"
 CONFIG_FILE = "config.json"
+WEIGHTS_FILE = "policy.pth"     # a model zip's weights entry, also shipped alone (pretrained/)
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 
 # policy_kwargs["activation_fn"] may be given by name (as in RL Zoo's YAML): only these names.
 ACTIVATIONS = ("Tanh", "ReLU", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid")
@@ -154,16 +156,22 @@ def read_policy_weights(model_path) -> dict:
     """The policy's state dict from an SB3 zip, read with ``torch.load(weights_only=True)``.
 
     Only the ``policy.pth`` entry is read: no pickle runs (the ``data`` entry is not touched).
+    A bare ``policy.pth`` file (that entry on its own, as ``agents/pretrained/`` ships it) is
+    read the same way.
     """
     import torch
 
-    try:
-        with zipfile.ZipFile(model_path) as archive:
-            if "policy.pth" not in archive.namelist():
-                raise ValueError(f"{model_path}: not an SB3 model zip (no policy.pth)")
-            raw = archive.read("policy.pth")
-    except zipfile.BadZipFile as exc:
-        raise ValueError(f"{model_path}: not a zip file ({exc})") from None
+    model_path = Path(model_path)
+    if model_path.name == WEIGHTS_FILE:
+        raw = model_path.read_bytes()
+    else:
+        try:
+            with zipfile.ZipFile(model_path) as archive:
+                if WEIGHTS_FILE not in archive.namelist():
+                    raise ValueError(f"{model_path}: not an SB3 model zip (no policy.pth)")
+                raw = archive.read(WEIGHTS_FILE)
+        except zipfile.BadZipFile as exc:
+            raise ValueError(f"{model_path}: not a zip file ({exc})") from None
     try:
         return torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as exc:   # torch's UnpicklingError for anything but tensors and primitives
@@ -202,7 +210,8 @@ def load_policy(path, deterministic: bool = True, device: str = "cpu", *,
     """Load a trained policy: a run folder of ``train/ppo.py``, a model zip in it, or (trusted) any SB3 zip.
 
     - A run folder or a zip with our ``config.json`` beside it (or one folder up, for
-      ``checkpoints/`` and ``best/``): weights-only. ``policy.pth`` is read with
+      ``checkpoints/`` and ``best/``), or a folder of weights only (``policy.pth``,
+      ``config.json``, ``vecnormalize.npz``, as in ``agents/pretrained/``): weights-only. ``policy.pth`` is read with
       ``torch.load(weights_only=True)``, the policy rebuilt from the config's env and
       ``policy_kwargs``, the observation normaliser read from ``vecnormalize.npz``. No pickle.
     - Any other SB3 zip: loading it unpickles code from the file (SB3's ``load``), so this
@@ -213,12 +222,19 @@ def load_policy(path, deterministic: bool = True, device: str = "cpu", *,
     The run's config, when there is one, is attached as ``.config``.
     """
     path = Path(path)
-    model_path = path / "model.zip" if path.is_dir() else path
+    model_path = path
+    if path.is_dir():
+        model_path = path / "model.zip"
+        if not model_path.is_file() and (path / WEIGHTS_FILE).is_file():
+            model_path = path / WEIGHTS_FILE
     if not model_path.is_file():
-        raise ValueError(f"path must name a model zip or a run folder holding model.zip, "
-                         f"got {str(path)!r}")
+        raise ValueError(f"path must name a model zip or a run folder holding model.zip (or "
+                         f"{WEIGHTS_FILE} and {CONFIG_FILE}), got {str(path)!r}")
     config_path = _find_config(model_path)
     config = json.loads(config_path.read_text()) if config_path else {}
+    if model_path.name == WEIGHTS_FILE and not config.get("env_id"):
+        raise ValueError(f"{model_path}: weights without a wormenv run {CONFIG_FILE} (naming "
+                         f"env_id) beside them")
     if config.get("env_id"):
         from train.envs import policy_spaces
 
@@ -242,3 +258,18 @@ def load_policy(path, deterministic: bool = True, device: str = "cpu", *,
         env = make_env(env)
     model = classes[algo.lower()].load(model_path, env=env, device=device)
     return TrainedPolicy(model, config, deterministic)
+
+
+def pretrained_models() -> list[str]:
+    """Names of the models shipped in ``agents/pretrained/`` (each a folder with a README)."""
+    if not PRETRAINED_DIR.is_dir():
+        return []
+    return sorted(p.name for p in PRETRAINED_DIR.iterdir() if (p / WEIGHTS_FILE).is_file())
+
+
+def load_pretrained(name: str, deterministic: bool = True) -> TrainedPolicy:
+    """A model shipped in ``agents/pretrained/<name>`` (weights-only, see its README)."""
+    names = pretrained_models()
+    if name not in names:
+        raise ValueError(f"name must be one of {names} (agents/pretrained/), got {name!r}")
+    return load_policy(PRETRAINED_DIR / name, deterministic)

@@ -12,7 +12,7 @@ import sys
 import time
 
 MODULES = ("bench_topology", "bench_meanfield", "bench_kernels", "bench_sim", "bench_envs", "bench_vec",
-           "bench_viewer", "bench_sweep")
+           "bench_train", "bench_viewer", "bench_sweep")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,9 +4,10 @@
   reward scaling (``reward_scale = -1`` turns MeanFieldTangle-v0 into an untangling task:
   minimise eq. 13's count).
 - :func:`make_training_env` builds the vector env of a run: SB3's ``DummyVecEnv`` /
-  ``SubprocVecEnv`` of an id, or, for ``multi_agent: worm_tangle_v0``, every worm of the
-  PettingZoo env as one sub-env of a shared policy (SuperSuit), through
-  :class:`SharedPolicyVecEnv`.
+  ``SubprocVecEnv`` of an id, the batched vector env of the id (``vec_env: batched``: all
+  ``n_envs`` worlds in one compiled batch, :func:`make_batched_vec_env`), or, for
+  ``multi_agent: worm_tangle_v0``, every worm of the PettingZoo env as one sub-env of a shared
+  policy (SuperSuit), through :class:`SharedPolicyVecEnv`.
 - :class:`SharedPolicyVecEnv` closes two gaps of SuperSuit 3.11's SB3 wrapper:
   it has no ``seed`` (``PPO(seed=...)`` raises AttributeError), and it merges truncation into
   ``done`` without saying so, so PPO would treat the time limit as a terminal state and never
@@ -23,6 +24,9 @@ import numpy as np
 from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
 
 MULTI_AGENT_ENVS = ("worm_tangle_v0",)
+VEC_ENVS = ("dummy", "subproc", "batched")
+# the rod envs' batched worlds step on numba threads; the mean-field heads' loop has none
+THREADED_VECTOR_ENVS = ("WormTangle-v0", "WormUntangle-v0")
 
 
 def make_env(env_id: str, env_kwargs: dict | None = None, render_mode=None,
@@ -113,25 +117,69 @@ def make_shared_policy_vec_env(env_id: str, env_kwargs: dict | None, n_envs: int
     return SharedPolicyVecEnv(concat)
 
 
+def make_batched_vec_env(env_id: str, env_kwargs: dict | None, n_envs: int,
+                         threads: int | None = None, reward_scale: float = 1.0):
+    """``n_envs`` worlds of ``env_id`` in one compiled batch, as an SB3 ``VecEnv``.
+
+    ``gymnasium.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point")``
+    (`wormenv.envs.vector`) behind `wormenv.envs.vector.SB3VecEnv`: one ``step`` advances
+    every world's physics in one ``Batch.step`` call and their topology in one
+    ``batch_tangle_stats`` call. World k seeded with ``s + k`` equals ``gym.make(env_id)``
+    reset with ``s + k``, as env k of ``make_vec_env(..., seed=s)``, so the batched and the
+    DummyVecEnv training envs give the same episodes. ``threads``: numba threads over the
+    worlds (rod envs only; None: ``NUMBA_NUM_THREADS``).
+    """
+    import wormenv  # noqa: F401  (registers the ids)
+    from wormenv.envs.vector import SB3VecEnv
+
+    kwargs = dict(env_kwargs or {})
+    if threads is not None:
+        if env_id not in THREADED_VECTOR_ENVS:
+            raise ValueError(f"threads applies to the batched {list(THREADED_VECTOR_ENVS)} "
+                             f"only (no threads in {env_id}'s vector env); got threads={threads!r}")
+        kwargs["threads"] = int(threads)
+    venv = gym.make_vec(env_id, num_envs=int(n_envs), vectorization_mode="vector_entry_point",
+                        **kwargs)
+    if float(reward_scale) != 1.0:
+        # on the gymnasium side, as make_env scales each single env: no SB3 wrapper level
+        # (EvalCallback syncs VecNormalize through the same wrapper levels of the eval env)
+        venv = gym.wrappers.vector.TransformReward(
+            venv, functools.partial(operator.mul, float(reward_scale)))
+    return SB3VecEnv(venv)
+
+
 def make_training_env(config: dict, seed: int, monitor_dir=None):
     """The vector env of a run config (before VecNormalize)."""
+    import os
+
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     n_envs = int(config.get("n_envs", 1))
+    kind = config.get("vec_env", "dummy")
+    if kind not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {list(VEC_ENVS)}, got {kind!r}")
+    if kind == "batched" and config.get("multi_agent"):
+        raise ValueError("vec_env 'batched' is for the single-agent ids; a multi_agent run "
+                         "takes 'dummy' or 'subproc'")
+    filename = None
+    if monitor_dir is not None:
+        os.makedirs(monitor_dir, exist_ok=True)
+        filename = os.path.join(str(monitor_dir), "vec")
+    if kind == "batched":
+        venv = make_batched_vec_env(config["env_id"], config.get("env_kwargs"), n_envs,
+                                    threads=config.get("threads"),
+                                    reward_scale=config.get("reward_scale", 1.0))
+        venv = VecMonitor(venv, filename)      # after the scaling: returns as PPO sees them
+        venv.seed(int(seed))
+        return venv
     if config.get("multi_agent"):
         venv = make_shared_policy_vec_env(config["env_id"], config.get("env_kwargs"), n_envs,
-                                          num_cpus=n_envs if config.get("vec_env") == "subproc"
-                                          else 0)
-        filename = None if monitor_dir is None else str(monitor_dir)
-        if filename:
-            import os
-            os.makedirs(filename, exist_ok=True)
-            filename = os.path.join(filename, "vec")
+                                          num_cpus=n_envs if kind == "subproc" else 0)
         venv = VecMonitor(venv, filename)
         venv.seed(int(seed))
         return venv
-    vec_cls = SubprocVecEnv if config.get("vec_env") == "subproc" else DummyVecEnv
+    vec_cls = SubprocVecEnv if kind == "subproc" else DummyVecEnv
     return make_vec_env(make_env, n_envs=n_envs, seed=int(seed), vec_env_cls=vec_cls,
                         monitor_dir=None if monitor_dir is None else str(monitor_dir),
                         env_kwargs={"env_id": config["env_id"],

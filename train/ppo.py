@@ -1,7 +1,8 @@
 """Train PPO (stable-baselines3) on a wormenv env, with the pieces an SB3 / RL Zoo user expects.
 
     python -m train.ppo --env MeanFieldTangle-v0 --seed 0
-    python -m train.ppo --env WormTangle-v0 --timesteps 1000000 --set n_envs=2 --out runs/wt
+    python -m train.ppo --env WormTangle-v0 --timesteps 1000000 --out runs/wt   # 16 batched worlds
+    python -m train.ppo --env WormTangle-v0 --set vec_env=subproc --set n_envs=2  # or SB3's envs
     python -m train.ppo --env worm_tangle_v0 --timesteps 200000        # every worm an agent
     python -m train.ppo --resume runs/wt --timesteps 2000000           # go on from the last checkpoint
 
@@ -9,6 +10,11 @@ Hyperparameters come from ``train/hyperparams/ppo.yml``: one flat block per env 
 Baselines3 Zoo's own schema (Zoo reads the same file), and the project's extras in the
 ``wormenv:`` block, which Zoo ignores. ``--set key=value`` overrides one (``--set
 learning_rate=1e-3``, ``--set env_kwargs.gamma=0.5``).
+
+``vec_env`` picks the training envs: ``dummy`` / ``subproc`` (SB3's ``DummyVecEnv`` /
+``SubprocVecEnv`` of ``n_envs`` single envs) or ``batched`` (the id's vector env: ``n_envs``
+worlds stepped as one compiled batch, ``threads`` numba threads over them; the same episodes as
+``dummy`` for the same seed, faster; see :func:`train.envs.make_batched_vec_env`).
 
 Every run folder holds ``config.json`` (the whole config with the seed, versions, command),
 ``model.zip`` and ``vecnormalize.npz`` (the observation/reward normaliser, no pickle),
@@ -55,7 +61,8 @@ ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "policy_kwargs", "en
 PROJECT_DEFAULTS = {
     "env_id": None,
     "seed": 0,
-    "vec_env": "dummy",          # "dummy" or "subproc"
+    "vec_env": "dummy",          # "dummy", "subproc" or "batched" (n_envs worlds, one batch)
+    "threads": None,             # numba threads of a batched rod env (None: NUMBA_NUM_THREADS)
     "multi_agent": False,        # True: a PettingZoo env, one shared policy for every agent
     "reward_scale": 1.0,         # -1 turns MeanFieldTangle-v0 into untangling
     "eval_freq": 10_000,         # env steps between evaluations (divided by n_envs for SB3)
@@ -239,9 +246,15 @@ def _make_eval_env(config):
                   int(config["eval_first_seed"]) + int(config["eval_episodes"]))
     if config.get("multi_agent"):
         return VecMonitor(make_shared_policy_vec_env(config["env_id"], config.get("env_kwargs"), 1))
-    return DummyVecEnv([lambda: Monitor(SeedCycle(
-        make_env(config["env_id"], config.get("env_kwargs"),
-                 reward_scale=config.get("reward_scale", 1.0)), seeds))])
+    def one():
+        return SeedCycle(make_env(config["env_id"], config.get("env_kwargs"),
+                                  reward_scale=config.get("reward_scale", 1.0)), seeds)
+
+    if config.get("vec_env") == "batched":
+        # the training env is VecNormalize(VecMonitor(batch)); EvalCallback syncs the
+        # normaliser through matching wrapper levels, so the eval env's Monitor is a VecMonitor
+        return VecMonitor(DummyVecEnv([one]))
+    return DummyVecEnv([lambda: Monitor(one())])
 
 
 def _rewind(eval_env, config) -> None:
@@ -385,14 +398,14 @@ def train(config: dict, run_dir, *, resume: bool = False, progress_bar: bool = F
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from train.envs import make_training_env
+    from train.envs import VEC_ENVS, make_training_env
     from train.evaluate import final_comparison
 
     config = flatten_config({**copy.deepcopy(PROJECT_DEFAULTS), **copy.deepcopy(config)})
     if not config.get("env_id"):
         raise ValueError("config must name env_id")
-    if config.get("vec_env", "dummy") not in ("dummy", "subproc"):
-        raise ValueError(f"vec_env must be 'dummy' or 'subproc', got {config['vec_env']!r}")
+    if config.get("vec_env", "dummy") not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {list(VEC_ENVS)}, got {config['vec_env']!r}")
     run = Path(run_dir)
     checkpoint = None
     if resume:

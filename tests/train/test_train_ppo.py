@@ -39,7 +39,7 @@ def test_the_older_nested_form_still_works():
 def test_config_is_the_zoo_block_plus_the_extras_and_rejects_unknown_envs():
     config = ppo.make_config("WormTangle-v0", seed=5, overrides=["learning_rate=1e-3",
                                                                  "env_kwargs.gamma=0.5"])
-    assert config["seed"] == 5 and config["vec_env"] == "subproc"     # from the wormenv: block
+    assert config["seed"] == 5 and config["vec_env"] == "batched"     # from the wormenv: block
     assert config["learning_rate"] == 1e-3 and config["env_kwargs"] == {"gamma": 0.5}
     kwargs = ppo.ppo_kwargs(config)
     assert "n_steps" in kwargs and not {"vec_env", "n_envs", "eval_freq", "seed"} & set(kwargs)
@@ -189,3 +189,20 @@ def test_scripted_policies_reject_bad_arguments():
         RandomPolicy(0)
     assert np.array_equal(RandomPolicy(2, seed=4).act(), RandomPolicy(2, seed=4).act())
     assert StraightPolicy([1.0, -0.5]).act().tolist() == [0.0, -0.5]
+
+
+def test_export_writes_weights_only_that_act_as_the_run(tiny_run, tmp_path):
+    from train.export import export_weights
+
+    run, _ = tiny_run
+    out = export_weights(run, tmp_path / "weights")
+    assert sorted(p.name for p in out.iterdir()) == ["config.json", "policy.pth",
+                                                    "vecnormalize.npz"]
+    ours, theirs = load_policy(out), load_policy(run)
+    assert ours.normalizer.enabled
+    obs = np.random.default_rng(0).uniform(-1, 1, (16,) + theirs.model.observation_space.shape)
+    obs = obs.astype(np.float32)
+    assert np.array_equal(ours.act(obs), theirs.act(obs))
+    (out / "config.json").unlink()
+    with pytest.raises(ValueError, match="config.json"):
+        load_policy(out)

@@ -1,10 +1,13 @@
 # PPO hyperparameters per env id, in RL Baselines3 Zoo's own schema, so Zoo reads this file:
 #   python -m rl_zoo3.train --algo ppo --env WormTangle-v0 --gym-packages wormenv \
 #       --conf-file train/hyperparams/ppo.yml --num-threads 1
+# (Zoo knows only SB3's DummyVecEnv / SubprocVecEnv: it runs n_envs single envs; train.ppo can
+# step them as one batch instead, `vec_env: batched` below.)
 # Zoo's keys: n_timesteps, policy, n_envs, normalize, policy_kwargs, env_kwargs; every other key
 # of an env's block goes to stable_baselines3.PPO. The project's extras (vector-env class,
-# evaluation and checkpoint frequencies, gaits compared with) are in the `wormenv:` block at the
-# end, which Zoo never looks up (it is not an env id); train.ppo merges them in.
+# batched-env threads, evaluation and checkpoint frequencies, gaits compared with) are in the
+# `wormenv:` block at the end, which Zoo never looks up (it is not an env id); train.ppo merges
+# them in.
 MeanFieldTangle-v0:
   n_timesteps: 300000
   policy: MlpPolicy
@@ -24,12 +27,12 @@ MeanFieldTangle-v0:
 WormTangle-v0:
   n_timesteps: 1000000
   policy: MlpPolicy
-  n_envs: 2
+  n_envs: 16                # train.ppo steps them as one batch (vec_env: batched, below)
   normalize: true           # VecNormalize: observations and rewards
   policy_kwargs:
     net_arch: [128, 128]
   learning_rate: 3.0e-4
-  n_steps: 1024
+  n_steps: 128              # 16 x 128 = 2048 env steps per update
   batch_size: 256
   n_epochs: 10
   gamma: 0.995
@@ -80,11 +83,12 @@ wormenv:
     checkpoint_freq: 50000
     gammas: [0.1, 2.0, 10000.0]
   WormTangle-v0:
-    vec_env: subproc
-    eval_freq: 50000
+    vec_env: batched        # the 16 worlds in one compiled batch (wormenv.envs.vector)
+    threads: 1              # one core per training process on the shared 2-core box
+    eval_freq: 100000
     eval_episodes: 5
     final_eval_episodes: 10
-    checkpoint_freq: 25000
+    checkpoint_freq: 50000
     gammas: [0.1, 2.0]
   WormUntangle-v0:
     vec_env: subproc
