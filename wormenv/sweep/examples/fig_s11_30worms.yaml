@@ -1,4 +1,5 @@
-# Part of the Fig. S10 / S11 sweep: 30 worms (R = 3.4), paper-slow, the authors' model
+# Part of the Fig. S10 / S11 sweep: 30 worms, paper-slow (R ~ 2.2; fig_s10_s11.yaml has the
+# calibrated 160 mm/s), the authors' model
 # (fidelity paper), to alpha t = 300; T_c^e is the mean of T_c over alpha t > 200 (eq. 18),
 # T_f is read at alpha t = 200 (eq. 20).
 kind: simulate
