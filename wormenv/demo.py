@@ -7,8 +7,9 @@
 3. Topology: the tangle measures of the last frame of each run, and of the authors' stored run
    when ``../shared/reference`` is there.
 4. Gaits against learned policies: the gaits gamma = 0.1 and 2 on WormTangle-v0 over a few
-   seeds (``train.evaluate``), a brief PPO run on MeanFieldTangle-v0 (``train.ppo``), the paired
-   comparison table, the plots and a side-by-side video of gait and learned policy.
+   seeds (``train.evaluate``), a brief PPO run on MeanFieldTangle-v0 (``train.ppo``) beside the
+   pretrained model shipped in ``agents/pretrained/meanfield_tangle`` (300k steps), the paired
+   comparison table, the plots and a side-by-side video of the gait and the pretrained policy.
 
 Everything is written to ``--out`` (default ``out/demo``): plots, the trajectories, a gif.
 """
@@ -20,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+PRETRAINED = "meanfield_tangle"      # agents/pretrained/<name>, shown in section 4
 REFERENCE_RUN = Path(__file__).resolve().parents[2] / "shared" / "reference" / "tangle_code" \
     / "results" / "worm_sim_output.mat"
 
@@ -154,7 +156,7 @@ def _learning(out: Path, quick: bool, seed: int) -> dict:
     """Section 4: scripted gaits and a briefly trained PPO policy, on the same seeds."""
     import shutil
 
-    from agents import load_policy
+    from agents import load_policy, load_pretrained, pretrained_models
     from train import evaluate, ppo
 
     _say("\n== 4. Gaits against learned policies (train.evaluate, train.ppo)")
@@ -185,22 +187,28 @@ def _learning(out: Path, quick: bool, seed: int) -> dict:
     _say(f"   PPO on MeanFieldTangle-v0: {train_config['n_timesteps']} steps in "
          f"{time.perf_counter() - start:.0f} s -> {run} (learning curve {run / 'learning_curve.png'})")
     n = 20 if quick else 100
-    policies = {"ppo": load_policy(run), **gaits, "straight": "straight", "random": "random"}
-    video = {"gait_gamma_2": [], "ppo": []}
+    policies = {"ppo": load_policy(run)}
+    shown = "ppo"
+    if PRETRAINED in pretrained_models():       # the shipped 300k-step model
+        policies["pretrained"] = load_pretrained(PRETRAINED)
+        shown = "pretrained"
+    policies.update({**gaits, "straight": "straight", "random": "random"})
+    video = {"gait_gamma_2": [], shown: []}
     mf = evaluate.evaluate_policies(policies, {"env_id": "MeanFieldTangle-v0"},
                                     range(10_000, 10_000 + n), progress=False, video=video)
-    mf_rows = evaluate.table_rows(mf, "MeanFieldTangle-v0", reference="ppo")
+    mf_rows = evaluate.table_rows(mf, "MeanFieldTangle-v0", reference="gait_gamma_2")
     evaluate.write_tables(mf_rows, out / "eval_meanfield")
     plot = evaluate.plot_score_vs_gamma(mf_rows, gaits, "MeanFieldTangle-v0",
                                         out / "eval_meanfield" / "score_vs_gamma.png")
-    gif = evaluate.write_side_by_side(video["gait_gamma_2"], video["ppo"],
+    gif = evaluate.write_side_by_side(video["gait_gamma_2"], video[shown],
                                       out / "eval_meanfield" / "side_by_side.gif", every=1)
     _say(f"   MeanFieldTangle-v0, return = final eq. 13 count, seeds 10000-{10_000 + n - 1}, "
-         f"differences paired by seed against PPO:")
+         f"differences paired by seed against the gamma = 2 gait ('pretrained': "
+         f"agents/pretrained/{PRETRAINED}, see its README):")
     _say(evaluate.format_markdown(mf_rows, ("policy", "episodes", "return_mean", "return_sem",
                                             "diff_return_mean", "diff_return_sem", "effort")))
     _say(f"   score against gamma -> {plot}")
-    _say(f"   video, gait gamma = 2 (left) and PPO (right), seed 10000 -> {gif}")
+    _say(f"   video, gait gamma = 2 (left) and {shown} (right), seed 10000 -> {gif}")
     return {"worm_tangle": rows, "meanfield": mf_rows, "plot": str(plot), "video": str(gif)}
 
 
