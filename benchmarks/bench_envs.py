@@ -4,6 +4,7 @@
     python -m benchmarks.bench_envs --quick    # fewer steps
     python -m benchmarks.bench_envs --json out.json
     python -m benchmarks.bench_envs --verdict  # + the gamma = 2 / 0.1 verdict, 10 seeds each
+    python -m benchmarks.bench_envs --verdict-only --fidelity fast --substeps 1   # retry off
 
 Single-env numbers pin the process to one core (``os.sched_setaffinity``) and step with random
 actions after a warm-up (numba compilation and the first reset are excluded). The scaling
@@ -79,8 +80,8 @@ def late_contact_link(gamma: float, seed: int, **env_kwargs) -> dict:
     """One WormTangle-v0 episode with every worm (the agent too) on the gamma gait.
 
     Returns T_c at the start, its mean over the last quarter of the episode (alpha t = 75-100
-    by default, the env's analogue of the paper's equilibrium average T_c^e), the final T_f
-    and whether the simulator blew up.
+    by default, the env's analogue of the paper's equilibrium average T_c^e), the final T_f,
+    whether the simulator blew up and how many simulator steps were taken in pieces.
     """
     from agents import ChiralityGait
 
@@ -88,16 +89,17 @@ def late_contact_link(gamma: float, seed: int, **env_kwargs) -> dict:
     gait = ChiralityGait.for_env(env, gamma, seed=seed)
     _, info = env.reset(seed=seed)
     start = info["total_contact_link"]
-    series, done = [], False
+    series, done, substepped = [], False, 0
     while not done:
         *_, terminated, truncated, info = env.step(gait.act())
         series.append(info["total_contact_link"])
+        substepped += int(info["substepped"])
         done = terminated or truncated
     env.close()
     late = series[-max(1, len(series) // 4):]
     return {"gamma": gamma, "seed": seed, "start": start, "late": float(np.mean(late)),
             "tangled_fraction": info["tangled_fraction"], "unstable": info["unstable"],
-            "steps": len(series)}
+            "steps": len(series), "substepped": substepped}
 
 
 def verdict(gammas=(2.0, 0.1), seeds=range(10), **env_kwargs) -> list:
@@ -107,8 +109,8 @@ def verdict(gammas=(2.0, 0.1), seeds=range(10), **env_kwargs) -> list:
             rows.append(late_contact_link(gamma, seed, **env_kwargs))
             r = rows[-1]
             print(f"gamma {gamma:<5g} seed {seed:<3d} T_c late {r['late']:6.2f}  T_f "
-                  f"{r['tangled_fraction']:.3f}  steps {r['steps']:5d}"
-                  f"{'  UNSTABLE' if r['unstable'] else ''}", flush=True)
+                  f"{r['tangled_fraction']:.3f}  steps {r['steps']:5d}  substepped "
+                  f"{r['substepped']}{'  UNSTABLE' if r['unstable'] else ''}", flush=True)
     return rows
 
 
@@ -118,6 +120,12 @@ def main(argv=None) -> int:
     parser.add_argument("--json", help="write the numbers here")
     parser.add_argument("--verdict", action="store_true",
                         help="also run the gamma = 2 / 0.1 verdict over 10 seeds per fidelity")
+    parser.add_argument("--verdict-only", action="store_true",
+                        help="only the verdict (no speed runs)")
+    parser.add_argument("--fidelity", nargs="+", default=["fast", "paper"],
+                        help="fidelity presets of the verdict")
+    parser.add_argument("--substeps", type=int, default=None,
+                        help="Fidelity.substeps for the verdict (1: no retry in substeps)")
     args = parser.parse_args(argv)
     n_mf, n_worm = (5000, 300) if args.quick else (30000, 2000)
     cores = sorted(os.sched_getaffinity(0))
@@ -125,33 +133,39 @@ def main(argv=None) -> int:
               "machine": f"{platform.node()}, {os.cpu_count()} cores, {platform.processor()}",
               "single": [], "scaling": []}
 
-    os.sched_setaffinity(0, {cores[0]})
-    for env_id, n in (("MeanFieldTangle-v0", n_mf), ("WormTangle-v0", n_worm)):
-        r = single_env_rate(env_id, n)
-        report["single"].append(r)
-        ok = "meets" if r["steps_per_s"] >= r["target"] else "MISSES"
-        print(f"{env_id:<20} {r['steps_per_s']:9.0f} steps/s on one core "
-              f"({ok} the target {r['target']:.0f})", flush=True)
-    os.sched_setaffinity(0, set(cores))
+    if not args.verdict_only:
+        os.sched_setaffinity(0, {cores[0]})
+        for env_id, n in (("MeanFieldTangle-v0", n_mf), ("WormTangle-v0", n_worm)):
+            r = single_env_rate(env_id, n)
+            report["single"].append(r)
+            ok = "meets" if r["steps_per_s"] >= r["target"] else "MISSES"
+            print(f"{env_id:<20} {r['steps_per_s']:9.0f} steps/s on one core "
+                  f"({ok} the target {r['target']:.0f})", flush=True)
+        os.sched_setaffinity(0, set(cores))
 
-    n_envs = min(2, len(cores))
-    for env_id, n in (("MeanFieldTangle-v0", n_mf), ("WormTangle-v0", n_worm)):
-        dummy1 = vec_env_rate(env_id, 1, False, n)
-        dummy = vec_env_rate(env_id, n_envs, False, n)
-        sub = vec_env_rate(env_id, n_envs, True, n)
-        report["scaling"].append({"env": env_id, "n_envs": n_envs, "dummy_1": dummy1,
-                                  "dummy": dummy, "subproc": sub, "speedup": sub / dummy1})
-        print(f"{env_id:<20} DummyVecEnv x1 {dummy1:8.0f}, x{n_envs} {dummy:8.0f}, "
-              f"SubprocVecEnv x{n_envs} {sub:8.0f} steps/s (x{sub / dummy1:.2f} over one env)",
-              flush=True)
-    if args.verdict:
+        n_envs = min(2, len(cores))
+        for env_id, n in (("MeanFieldTangle-v0", n_mf), ("WormTangle-v0", n_worm)):
+            dummy1 = vec_env_rate(env_id, 1, False, n)
+            dummy = vec_env_rate(env_id, n_envs, False, n)
+            sub = vec_env_rate(env_id, n_envs, True, n)
+            report["scaling"].append({"env": env_id, "n_envs": n_envs, "dummy_1": dummy1,
+                                      "dummy": dummy, "subproc": sub, "speedup": sub / dummy1})
+            print(f"{env_id:<20} DummyVecEnv x1 {dummy1:8.0f}, x{n_envs} {dummy:8.0f}, "
+                  f"SubprocVecEnv x{n_envs} {sub:8.0f} steps/s (x{sub / dummy1:.2f} over one env)",
+                  flush=True)
+    if args.verdict or args.verdict_only:
+        from wormenv.sim.fidelity import FIDELITY_PRESETS
+
         report["verdict"] = {}
-        for fidelity in ("fast", "paper"):
-            rows = verdict(fidelity=fidelity)
+        for fidelity in args.fidelity:
+            fid = FIDELITY_PRESETS[fidelity]
+            if args.substeps is not None:
+                fid = fid.replace(substeps=args.substeps)
+            rows = verdict(fidelity=fid)
             report["verdict"][fidelity] = rows
             for gamma in (2.0, 0.1):
                 late = [r["late"] for r in rows if r["gamma"] == gamma]
-                bad = sum(r["unstable"] for r in rows if r["gamma"] == gamma)
+                bad = sum(bool(r["unstable"]) for r in rows if r["gamma"] == gamma)
                 print(f"{fidelity:<6} gamma {gamma:<4g}: T_c late {np.mean(late):.2f} +- "
                       f"{np.std(late, ddof=1) / np.sqrt(len(late)):.2f} over {len(late)} seeds, "
                       f"{bad} blow-ups", flush=True)

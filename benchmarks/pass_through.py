@@ -3,8 +3,8 @@
 A crossing of two worms through one another changes their linking number by about 1 within a
 step; the worms' own motion changes it smoothly. Runs paper-slow on ``8_worms`` (gamma = 2),
 records every ``--every`` steps, and counts the frame-to-frame jumps |dLk| > 0.5 over all worm
-pairs (at 10 steps = 3.7 ms apart a head at 110 mm/s moves 0.4 mm, far less than it takes to
-wind once around a worm).
+pairs and |dWr| > 1 of each worm (`wormenv.topology.pass_through_events`; at 10 steps = 3.7 ms
+apart a head at 110 mm/s moves 0.4 mm, far less than it takes to wind once around a worm).
 
     python -m benchmarks.pass_through --fidelity paper accurate --steps 20000
 """
@@ -13,11 +13,9 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from wormenv.params import preset
 from wormenv.sim import Simulator
-from wormenv.topology import linking_matrix
+from wormenv.topology import pass_through_events
 
 
 def count_pass_throughs(fidelity: str, steps: int, every: int, seed: int):
@@ -29,10 +27,7 @@ def count_pass_throughs(fidelity: str, steps: int, every: int, seed: int):
     t0 = time.perf_counter()
     traj = sim.run(n_steps * sim.dt, every_steps=stride)
     wall = time.perf_counter() - t0
-    lk = np.array([linking_matrix(traj.positions[i]) for i in range(len(traj))])
-    jumps = np.abs(np.diff(lk, axis=0))
-    iu = np.triu_indices(sim.n_worms, 1)
-    events = int((jumps[:, iu[0], iu[1]] > 0.5).sum())
+    events = len(pass_through_events(traj.positions))
     return events, traj.times[-1], wall
 
 

@@ -1,6 +1,8 @@
 """The composed simulator: determinism, checkpoints, physics of the whole, input validation."""
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -233,8 +235,8 @@ def test_bad_input_raises_value_errors_naming_the_parameter():
         Simulator(params, x[:, :, :2], scene="free")
     with pytest.raises(ValueError, match="ic"):
         Simulator(params, x[0], scene="free")
-    with pytest.raises(ValueError, match="dt"):
-        Simulator(params.replace(dt=2e-3), x, scene="free")
+    with pytest.raises(ValueError, match="dt"):     # 240 bounds (up to 64 go in pieces)
+        Simulator(params.replace(dt=0.1), x, scene="free")
     with pytest.raises(ValueError, match="dt"):
         Simulator(params.replace(dt=-1e-4), x, scene="free")
     with pytest.raises(ValueError, match="seed"):
@@ -392,12 +394,21 @@ def test_checkpoint_with_twist_continues_bit_identically(tmp_path):
         np.testing.assert_array_equal(getattr(restored.state, field), getattr(ref.state, field))
 
 
-def test_segment_contact_at_the_papers_dt_is_refused():
+def test_segment_contact_at_the_papers_dt_is_taken_in_two_pieces():
     """Closest-point contact is stiffer per vertex than the authors' split: at dt = 0.373 ms every
-    8-worm run blew up within 3500 steps, so the bound refuses it and names dt."""
-    with pytest.raises(ValueError, match="dt"):
-        Simulator.from_preset("paper-slow", ic="8_worms", fidelity=Fidelity(contact_model="segment"))
-    Simulator.from_preset("paper-slow", ic="8_worms", fidelity="accurate")   # dt / 2 is fine
+    8-worm run blew up within 3500 steps. That dt is above its bound, so every step is taken as
+    two pieces of dt / 2 (`wormenv.sim.adaptive`), and the simulator says so; `accurate`'s dt / 2
+    is below the bound and is taken whole."""
+    with pytest.warns(RuntimeWarning, match="above the stability bound"):
+        sim = Simulator.from_preset("paper-slow", ic="8_worms",
+                                    fidelity=Fidelity(contact_model="segment"))
+    assert sim.pieces == 2 and sim.dt == preset("paper-slow").dt
+    sim.step(3)
+    assert sim.substepped == 3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        fine = Simulator.from_preset("paper-slow", ic="8_worms", fidelity="accurate")
+    assert fine.pieces == 1
 
 
 def test_initial_condition_from_a_generator_uses_the_seed():
@@ -476,9 +487,10 @@ def test_force_noise_balances_drag_as_fluctuation_dissipation_predicts(distribut
 
 def test_fidelity_can_coarsen_the_mesh():
     """20 links of 2 mm: the contact stiffness grows as l0^2, the mass as l0, so the bound
-    tightens (0.34 ms) and the paper's dt is refused; 0.8 of it runs."""
-    with pytest.raises(ValueError, match="dt"):
-        Simulator.from_preset("paper-slow", ic="8_worms", fidelity=Fidelity(n_edges=20))
+    tightens (0.34 ms) and the paper's dt is taken in two pieces; 0.8 of it runs whole."""
+    with pytest.warns(RuntimeWarning, match="above the stability bound"):
+        coarse = Simulator.from_preset("paper-slow", ic="8_worms", fidelity=Fidelity(n_edges=20))
+    assert coarse.pieces == 2
     sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=0,
                                 fidelity=Fidelity(n_edges=20, dt_factor=0.8))
     assert sim.positions.shape == (8, 21, 3)

@@ -296,10 +296,12 @@ class WormWorld:
             self.episode_steps = np.zeros(K, dtype=np.int64)
             self.unstable_worlds = np.zeros(K, dtype=bool)
             self.unstable_messages = [""] * K
+            self.substepped = np.zeros(K, dtype=np.int64)
             self.last_actions = np.zeros((K, self.n_worms, self.config.n_actions))
         ks = np.fromiter(starts, dtype=np.int64)
         self.episode_steps[ks] = 0
         self.unstable_worlds[ks] = False
+        self.substepped[ks] = 0
         for k in ks:
             self.unstable_messages[k] = ""
         self.last_actions[ks] = 0.0
@@ -346,7 +348,10 @@ class WormWorld:
         not blown up (a blown-up world keeps its last good state, ``unstable_worlds[k]``)."""
         mask = np.ones(self.n_worlds, bool) if worlds is None else np.asarray(worlds, bool)
         self.previous_values = self._topology_arrays()
+        before = self.batch.state.substepped.copy()
         failed = self.batch.step(self.substeps, worlds=None if mask.all() else mask)
+        # simulator steps of this control interval taken in pieces (`wormenv.sim.adaptive`)
+        self.substepped[mask] = (self.batch.state.substepped - before)[mask]
         for k in np.flatnonzero(failed):
             self.unstable_worlds[k] = True
             self.unstable_messages[k] = str(self.batch.messages[k])
@@ -514,7 +519,8 @@ class WormWorld:
                 "mean_degree": top.mean_degree[worlds].copy(),
                 "time": self.batch.times[worlds].astype(np.float64),
                 "success": np.asarray(success, dtype=bool).reshape(len(worlds)).copy(),
-                "unstable": self.unstable_worlds[worlds].copy()}
+                "unstable": self.unstable_worlds[worlds].copy(),
+                "substepped": self.substepped[worlds].copy()}
         if info["unstable"].any():
             info["unstable_message"] = np.array([self.unstable_messages[k] for k in worlds],
                                                 dtype=object)

@@ -30,14 +30,13 @@ from wormenv.sim import integrator as it
 from wormenv.sim import state as st
 from wormenv.sim import step as sp
 from wormenv.sim import twist as tw
+from wormenv.sim.adaptive import (MAX_PIECES, MAX_STEP_FRACTION, OMEGA_DT_LIMIT,
+                                  contact_stiffness_limit, pieces_for)
 from wormenv.sim.contact import segment_gaps
 from wormenv.sim.fidelity import Fidelity, as_fidelity
 from wormenv.sim.initial import (InitialCondition, as_worm_positions, resample,
                                  resolve_initial_condition)
 
-# A vertex moving further than this fraction of the worm radius in one step is a blow-up: at the
-# paper's speeds a head moves about 0.08 h per step.
-MAX_STEP_FRACTION = 0.3
 # Soft walls: stiffness in units of the stretching spring EA / l0 of one link.
 WALL_STIFFNESS_FACTOR = 2.0
 # Verlet skin of the contact pair lists, in worm radii.
@@ -84,17 +83,20 @@ def _as_rng(seed, name="seed"):
 
 
 def check_model(params: Params, fidelity: Fidelity, scene, C: st.Consts) -> float:
-    """Refuse a dt beyond the stability bound and a periodic box too small; returns the bound."""
+    """Refuse a dt beyond ``MAX_PIECES`` stability bounds and a periodic box too small; returns
+    the bound (a dt above it is taken in pieces, `wormenv.sim.adaptive`)."""
     worm = params.worm
     link_model = fidelity.contact_model
     dt_bound = it.stability_bound(worm, C.wall_stiffness if C.wall_mode == 1 else 0.0,
                                   C.vertex_on, contact_model=link_model)
     if not C.dt > 0 or not math.isfinite(C.dt):
         raise ValueError(f"dt must be > 0, got {C.dt}")
-    if C.dt > dt_bound:
-        raise ValueError(f"dt = {C.dt:.4g} s exceeds the stability bound {dt_bound:.4g} s of the "
-                         f"explicit position update (stretching EA/l0, {link_model} contact K, "
-                         f"wall stiffness); use dt <= {dt_bound:.4g} (Fidelity.dt_factor)")
+    if C.dt > MAX_PIECES * dt_bound:
+        raise ValueError(f"dt = {C.dt:.4g} s exceeds {MAX_PIECES} times the stability bound "
+                         f"{dt_bound:.4g} s of the explicit position update (stretching EA/l0, "
+                         f"{link_model} contact K, wall stiffness); use dt <= "
+                         f"{MAX_PIECES * dt_bound:.4g} (Fidelity.dt_factor; above "
+                         f"{dt_bound:.4g} s each step is taken in pieces)")
     if scene.kind == "periodic" and (C.link_model != 0 or C.vertex_on):
         # the grid's minimum image is exact while a side holds three cells of the largest
         # cutoff; edges may stretch to 3 l0 (the start's limit) under segment contact
@@ -106,6 +108,24 @@ def check_model(params: Params, fidelity: Fidelity, scene, C: st.Consts) -> floa
             raise ValueError(f"box sides must be at least {need:.4g} mm (three contact ranges "
                              f"with the skin) for contact through the faces, got {scene.box}")
     return dt_bound
+
+
+def model_consts(params: Params, fidelity: Fidelity, scene, n_worms: int,
+                 n_vertices: int) -> tuple[st.Consts, float]:
+    """The checked `Consts` of a model and its stability bound: a dt above the bound gets
+    ``pieces = ceil(dt / bound)`` pieces per step, and the contact rule its stiffness limit
+    for dt / pieces (`wormenv.sim.adaptive`)."""
+    def build(pieces, stiff):
+        return st.make_consts(params, fidelity, scene, n_worms, n_vertices,
+                              max_step_fraction=MAX_STEP_FRACTION,
+                              wall_stiffness_factor=WALL_STIFFNESS_FACTOR,
+                              skin_fraction=SKIN_FRACTION, pieces=pieces, stiff_contact=stiff)
+    C = build(1, math.inf)
+    bound = check_model(params, fidelity, scene, C)
+    pieces = pieces_for(C.dt, bound)
+    wall = C.wall_stiffness if C.wall_mode == 1 else 0.0
+    stiff = contact_stiffness_limit(params.worm, wall, C.dt / pieces)
+    return build(pieces, stiff), bound
 
 
 def check_start(x: np.ndarray, scene, C: st.Consts, radius: float) -> None:
@@ -212,11 +232,8 @@ class Batch:
                 raise ValueError(f"ic: world {k}'s dish radius differs from world 0's; the "
                                  f"worlds of a batch share one scene")
         self.n_worms, self.n_vertices = first.positions.shape[0], first.positions.shape[1]
-        self.consts = st.make_consts(self.params, self.fidelity, self.scene, self.n_worms, self.n_vertices,
-                                     max_step_fraction=MAX_STEP_FRACTION,
-                                     wall_stiffness_factor=WALL_STIFFNESS_FACTOR,
-                                     skin_fraction=SKIN_FRACTION)
-        self.dt_bound = check_model(self.params, self.fidelity, self.scene, self.consts)
+        self.consts, self.dt_bound = model_consts(self.params, self.fidelity, self.scene,
+                                                  self.n_worms, self.n_vertices)
         self.dt = self.consts.dt
         nf, nt, n_normals = st.random_numbers_per_step(self.n_worms, self.n_vertices,
                                                        self.fidelity.noise, self.fidelity.twist)
@@ -228,7 +245,7 @@ class Batch:
         self.ic_names = [ic_k.name for ic_k in starts]
         self.unstable = np.zeros(K, dtype=bool)
         self.messages = [""] * K
-        self._warned_substeps = False
+        self._warn_pieces()
         for k in range(K):
             self._start_world(k, starts[k].positions)
 
@@ -443,8 +460,25 @@ class Batch:
                 f"{self.consts.max_move:.3g} mm in one step" if status == st.TOO_FAR
                 else "the velocity became non-finite")
         t = float(self.state.steps[k]) * self.dt
+        n = self.consts.pieces * self.fidelity.substeps
         return (f"at t = {t:.6g} s (step {int(self.state.steps[k])}) {what}, even in "
-                f"{self.fidelity.substeps} substeps; state left at the last good step")
+                f"{n} substeps of dt / {n}; state left at the last good step")
+
+    @property
+    def pieces(self) -> int:
+        """How many pieces every step is taken in: 1, or ceil(dt / dt_bound) when dt is above
+        the stability bound (`wormenv.sim.adaptive`)."""
+        return int(self.consts.pieces)
+
+    def _warn_pieces(self) -> None:
+        import warnings
+
+        self._warned_substeps = self.pieces > 1       # said once here, not again per call
+        if self.pieces > 1:
+            warnings.warn(f"dt = {self.dt:.4g} s is above the stability bound "
+                          f"{self.dt_bound:.4g} s: each step is taken as {self.pieces} pieces "
+                          f"of dt / {self.pieces} (counted in substepped), so it costs "
+                          f"{self.pieces}x", RuntimeWarning, stacklevel=4)
 
     def _check_substeps(self, before, steps_before) -> None:
         import warnings
@@ -455,7 +489,9 @@ class Batch:
                 and sub > SUBSTEP_WARNING_FRACTION * taken):
             self._warned_substeps = True
             warnings.warn(f"{sub} of {taken} steps ({100.0 * sub / taken:.0f} %) needed the "
-                          f"retry in {self.fidelity.substeps} substeps: the run costs up to "
+                          f"retry in {self.fidelity.substeps} substeps (a vertex moving more "
+                          f"than {MAX_STEP_FRACTION} h, or a contact stiff enough for omega dt > "
+                          f"{OMEGA_DT_LIMIT:g}): the run costs up to "
                           f"{self.fidelity.substeps}x per step; a smaller dt "
                           f"(Fidelity.dt_factor) is cheaper", RuntimeWarning, stacklevel=3)
 
@@ -640,11 +676,7 @@ class Batch:
             raise ValueError(f"checkpoint {path}: x: {n - 1} edges per worm, the header's "
                              f"params say {params.worm.n_edges}")
         self.n_worms, self.n_vertices = N, n
-        self.consts = st.make_consts(params, fidelity, scene, N, n,
-                                     max_step_fraction=MAX_STEP_FRACTION,
-                                     wall_stiffness_factor=WALL_STIFFNESS_FACTOR,
-                                     skin_fraction=SKIN_FRACTION)
-        self.dt_bound = check_model(params, fidelity, scene, self.consts)
+        self.consts, self.dt_bound = model_consts(params, fidelity, scene, N, n)
         self.dt = self.consts.dt
         _, _, n_normals = st.random_numbers_per_step(N, n, fidelity.noise, fidelity.twist)
         if state.normals.shape[2] != n_normals:
@@ -661,7 +693,7 @@ class Batch:
         self.threads = header.get("threads")
         self.unstable = np.zeros(K, dtype=bool)
         self.messages = [""] * K
-        self._warned_substeps = False
+        self._warned_substeps = self.pieces > 1
         return self
 
     def __repr__(self) -> str:

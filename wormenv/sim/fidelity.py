@@ -39,13 +39,15 @@ class Fidelity:
     - ``implicit-cg``: the whole coupled SPD system by conjugate gradients preconditioned with
       the per-worm tridiagonal solve, warm-started, to ``solver_tol`` (relative residual);
     - ``implicit-sweeps``: the same iteration stopped after ``sweeps`` steps;
-    - ``implicit-lagged``: friction from the previous velocity (explicit), the per-worm
-      tridiagonal part implicit: one direct solve.
+    - ``implicit-lagged``: friction's diagonal implicit, its coupling to the other worm's
+      vertex from the previous velocity (`integrator.lagged_coupling_solve`): one direct
+      solve per worm, stable for any friction coefficient.
 
     ``substeps``: a step that fails (a vertex would jump more than the guard allows, or a
-    velocity is not finite; typically a head driven deep into a stiff contact) is tried again
-    from the same state as ``substeps`` steps of dt / substeps before `SimulationUnstable` is
-    raised; 1 turns the retry off. ``Simulator.substepped`` counts the steps that needed it.
+    velocity is not finite; typically a head driven deep into a stiff contact) or meets a
+    contact too stiff for it is tried again from the same state as ``substeps`` steps of
+    dt / substeps before `SimulationUnstable` is raised; 1 turns the retry off.
+    ``Simulator.substepped`` counts the steps that needed it (`wormenv.sim.adaptive`).
 
     ``noise_distribution``: the per-step force-noise impulses are ``gaussian`` or ``uniform``
     with the same mean and variance. Both give the white noise of eq. 6a in the limit of small

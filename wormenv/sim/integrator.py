@@ -28,7 +28,8 @@ Friction couples worms; three solvers (`Fidelity.integrator`):
   tridiagonal matrix with the friction's diagonal added, warm-started from v + dt a, run to a
   relative residual (the reference);
 - ``implicit-sweeps``: the same iteration for a fixed number of steps;
-- ``implicit-lagged``: friction taken at the old velocity v (explicit), one tridiagonal solve.
+- ``implicit-lagged``: friction's diagonal implicit and its coupling between the two worms'
+  vertices at the old velocity v (`lagged_coupling_solve`), one tridiagonal solve per worm.
 
 Dynamic twist (eq. 6b) is stepped by the same scheme per edge (`twist_velocity_solve`): angle
 explicit, twist rate implicit in the twist drag and the viscous twist operator, one tridiagonal
@@ -354,6 +355,39 @@ def add_force_noise(amplitude, xi, forces):
 
 
 @njit(cache=True)
+def lagged_coupling_solve(diag0, off, flat_a, flat_b, coef, scale, v, rhs, pdiag, scratch, out):
+    """(M + dt C_worm / 2 + s D) v' = rhs + s A v: friction's diagonal implicit, its coupling lagged.
+
+    The friction Laplacian is L = D - A (D: each vertex's sum of coefficients c_ab, A: the
+    coupling to the other worm's vertex), s = dt/2 zeta A. Taking all of L at the old velocity
+    (the scheme before 2026-12-18) is stable only while s D / m < 1/2 (for a pair, the relative
+    velocity and the scheme's acceleration follow a 2 x 2 map with determinant 2 s c / m), and
+    c_ab = l0^2 / |x_a - x_b|^2 grows without bound as two vertices close in: at the paper's
+    dt, zeta A dt / m = 0.10, so any vertex whose coefficients sum beyond ~10 (a single
+    partner within 0.31 mm, as where a head crosses another worm steeply and the authors'
+    weight |e_i . e_j| barely pushes) made `fast` blow up. With D implicit the same map has
+    determinant s c / (m + s c) < 1 and stays stable for every c (Jury's conditions hold for
+    any s c / m > 0). ``rhs`` is overwritten; ``pdiag`` (N, n) and ``scratch`` (2, N, n) are
+    workspace.
+    """
+    n_worms, n = v.shape[0], v.shape[1]
+    for w in range(n_worms):
+        for k in range(n):
+            pdiag[w, k] = diag0[k]
+    for i in range(flat_a.shape[0]):
+        wa, ka = flat_a[i] // n, flat_a[i] % n
+        wb, kb = flat_b[i] // n, flat_b[i] % n
+        g = scale * coef[i]
+        pdiag[wa, ka] += g
+        pdiag[wb, kb] += g
+        for c in range(3):
+            rhs[wa, ka, c] += g * v[wb, kb, c]
+            rhs[wb, kb, c] += g * v[wa, ka, c]
+    factor_per_worm(pdiag, off, scratch[0], scratch[1])
+    tridiagonal_solve_per_worm(scratch[0], scratch[1], off, rhs, out)
+
+
+@njit(cache=True)
 def solve_velocity(integrator, mass, c_prime, inv_denom, diag, off, friction_scale, tol,
                    max_iter, sweeps, v, a, forces, dt, fa, fb, coef, rhs, work, pdiag, scratch,
                    v_out):
@@ -371,8 +405,8 @@ def solve_velocity(integrator, mass, c_prime, inv_denom, diag, off, friction_sca
         tridiagonal_solve(c_prime, inv_denom, off, rhs, v_out)
         return 0
     if integrator == 2:
-        friction_apply(fa, fb, coef, -friction_scale, v, rhs)
-        tridiagonal_solve(c_prime, inv_denom, off, rhs, v_out)
+        lagged_coupling_solve(diag, off, fa, fb, coef, friction_scale, v, rhs, pdiag, scratch,
+                              v_out)
         return 0
     fixed = integrator == 1
     n_worms, n = v.shape[0], v.shape[1]

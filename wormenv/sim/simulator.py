@@ -74,6 +74,7 @@ class Simulator:
     n_vertices = property(lambda self: self._batch.n_vertices)
     dt = property(lambda self: self._batch.dt)
     dt_bound = property(lambda self: self._batch.dt_bound)
+    pieces = property(lambda self: self._batch.pieces)
     rng = property(lambda self: self._batch.rngs[0])
     seed = property(lambda self: self._batch.seeds[0])
     ic_name = property(lambda self: self._batch.ic_names[0])
@@ -90,7 +91,10 @@ class Simulator:
 
     @property
     def substepped(self) -> int:
-        """How many steps needed the retry in substeps (`Fidelity.substeps`)."""
+        """How many steps were taken in more than one piece: retried in `Fidelity.substeps`
+        substeps (a vertex moving more than 0.3 h, a contact stiff enough for omega dt >
+        `adaptive.OMEGA_DT_LIMIT`, a non-finite velocity), or every step when dt is above the
+        stability bound (`pieces`; `wormenv.sim.adaptive`)."""
         return int(self.state.substepped[0])
 
     @property

@@ -57,7 +57,7 @@ SINGLE_FIELDS = ("parity", "head_theta", "head_sign", "head_force", "controlled"
                  "link_pairs", "n_link_pairs", "vertex_pairs", "n_vertex_pairs", "x_ref", "steps",
                  "substepped", "iterations")
 # Status codes of a step (`wormenv.sim.step`).
-OK, TOO_FAR, NOT_FINITE, PAIRS_FULL = 0, 1, 2, 3
+OK, TOO_FAR, NOT_FINITE, PAIRS_FULL, STIFF = 0, 1, 2, 3, 4
 
 
 class Consts(NamedTuple):
@@ -99,13 +99,15 @@ class Consts(NamedTuple):
     sweeps: int
     max_move: float            # a vertex moving further in one step is a failed step, mm
     mass: np.ndarray           # (n,)
-    c_prime: np.ndarray        # Thomas factorisation of M + dt C / 2, (n,)
+    c_prime: np.ndarray        # Thomas factorisation of M + (dt / pieces) C / 2, (n,)
     inv_denom: np.ndarray
     diag: np.ndarray
     off: np.ndarray            # (n - 1,)
-    friction_scale: float      # dt/2 zeta A
+    friction_scale: float      # (dt / pieces) / 2 zeta A
     substeps: int
-    sub_c_prime: np.ndarray    # the same for dt / substeps
+    pieces: int                # a step above the stability bound is taken in this many pieces
+    stiff_contact: float       # a contact pair stiffer than this (uN/mm) subdivides the step
+    sub_c_prime: np.ndarray    # the same for dt / (pieces substeps)
     sub_inv_denom: np.ndarray
     sub_diag: np.ndarray
     sub_off: np.ndarray
@@ -216,8 +218,12 @@ def grow_pairs(state: State, link_capacity: int, vertex_capacity: int) -> State:
 
 
 def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_step_fraction: float,
-                wall_stiffness_factor: float, skin_fraction: float) -> Consts:
-    """The `Consts` of a preset (`Params`), a `Fidelity` and a `Scene` (checked by the caller)."""
+                wall_stiffness_factor: float, skin_fraction: float, pieces: int = 1,
+                stiff_contact: float = np.inf) -> Consts:
+    """The `Consts` of a preset (`Params`), a `Fidelity` and a `Scene` (checked by the caller).
+
+    ``pieces``: each step is taken as that many pieces of dt / pieces (`wormenv.sim.adaptive`);
+    the velocity solve is factored for dt / pieces and dt / (pieces substeps)."""
     f, worm, drive = fidelity, params.worm, params.drive
     l0 = worm.edge_length
     dt = params.dt * f.dt_factor
@@ -236,8 +242,10 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
     link_exclude = (max(1, int(math.ceil(2.0 * h_link / l0 - 1e-9)))
                     if link_model == "segment" else 1)
     nf, nt, _ = random_numbers_per_step(n_worms, n_vertices, f.noise, f.twist)
-    d = it.Dissipation(worm, n_vertices, l0, dt)
-    ds = it.Dissipation(worm, n_vertices, l0, dt / f.substeps)
+    piece = dt / pieces
+    fine = piece / f.substeps
+    d = it.Dissipation(worm, n_vertices, l0, piece)
+    ds = it.Dissipation(worm, n_vertices, l0, fine)
     noise_amp = (np.sqrt(2.0 * worm.force_noise * it.vertex_lengths(n_vertices, l0) / dt)
                  if f.noise else np.zeros(n_vertices))
     dc = drive_constants(drive, dt, f.noise)
@@ -270,9 +278,10 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
         max_iter=int(f.max_iter), sweeps=int(f.sweeps),
         max_move=float(max_step_fraction * worm.radius),
         mass=d.mass, c_prime=d.c_prime, inv_denom=d.inv_denom, diag=d.diag, off=d.off,
-        friction_scale=0.5 * dt * worm.friction * worm.area, substeps=int(f.substeps),
+        friction_scale=0.5 * piece * worm.friction * worm.area, substeps=int(f.substeps),
+        pieces=int(pieces), stiff_contact=float(stiff_contact),
         sub_c_prime=ds.c_prime, sub_inv_denom=ds.inv_denom, sub_diag=ds.diag, sub_off=ds.off,
-        sub_friction_scale=0.5 * (dt / f.substeps) * worm.friction * worm.area,
+        sub_friction_scale=0.5 * fine * worm.friction * worm.area,
         twist_on=bool(f.twist), twist_consts=twist_consts)
 
 

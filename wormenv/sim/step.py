@@ -8,9 +8,11 @@ A step of world k (velocity Verlet with the dissipation implicit; `wormenv.sim.i
    in time, force and twist noise, the head drive;
 4. the new velocity from one implicit solve of drag + viscous term + friction, and the twist
    rate likewise;
-5. a step in which a vertex would move more than ``Consts.max_move`` or a velocity is not finite
-   is taken again from the same state as ``Consts.substeps`` substeps of dt / substeps with the
-   same random numbers; if that fails too the world stops with its last good state;
+5. a step in which a vertex would move more than ``Consts.max_move``, a contact pair is stiffer
+   than ``Consts.stiff_contact`` or a velocity is not finite is taken again from the same state
+   as ``Consts.substeps`` substeps of dt / substeps with the same random numbers; if that fails
+   too the world stops with its last good state (`wormenv.sim.adaptive`; a dt above the
+   stability bound is taken as ``Consts.pieces`` pieces every step);
 6. the commit: the parity of the double-buffered fields flips, the pair lists are stored, the
    drive advances (eq. 11a) and the random-number cursor moves on.
 
@@ -29,15 +31,16 @@ from wormenv.sim import forces as fc
 from wormenv.sim import integrator as it
 from wormenv.sim import neighbours as nb
 from wormenv.sim import twist as tw
+from wormenv.sim.adaptive import deepest_contact
 from wormenv.sim.drive import advance_head_drive
 from wormenv.sim.friction import friction_pairs, twist_friction_torques
-from wormenv.sim.state import NOT_FINITE, OK, PAIRS_FULL, TOO_FAR
+from wormenv.sim.state import NOT_FINITE, OK, PAIRS_FULL, STIFF, TOO_FAR
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 
 
 @njit(cache=True)
-def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale,
+def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
             x, v, a, xb, vb, ab, theta, omega, alpha_w, tangent, director, ref_twist,
             theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
             link_pairs, vertex_pairs, x_ref, row, head_theta, head_force, controlled,
@@ -46,8 +49,10 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale,
     """One step of length ``dt`` from (x, v, a) and the twist state into the ``*_b`` buffers.
 
     The state arrays are only read. Returns (status, link pairs, vertex pairs, rebuilt,
-    CG iterations): status OK, TOO_FAR (a vertex would move more than ``C.max_move``) or
-    NOT_FINITE (a velocity is not finite).
+    CG iterations): status OK, TOO_FAR (a vertex would move more than ``C.max_move``),
+    STIFF (the stiffest contact pair at the new positions exceeds ``stiff_limit`` times the
+    onset stiffness, `adaptive.deepest_contact`; pass inf to take any) or NOT_FINITE (a
+    velocity is not finite).
     """
     new_link, new_vertex = link_pairs, vertex_pairs
     # 1. positions
@@ -62,6 +67,10 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale,
     rebuilt = nb.needs_rebuild(xb, x_ref, C)
     if rebuilt:
         new_link, new_vertex = nb.rebuild(xb, C)
+    if stiff_limit < np.inf:
+        stiffest, _ = deepest_contact(xb, new_link, new_vertex, C)
+        if stiffest > stiff_limit:
+            return STIFF, new_link, new_vertex, rebuilt, 0
     # 3. forces at the new positions
     fc.conservative_forces(xb, forces, energies, C, new_link, new_vertex)
     if C.twist_on:
@@ -116,11 +125,71 @@ def _fits(S, link, vertex):
 
 
 @njit(cache=True)
+def _in_pieces(C, n, dt_piece, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
+               x, v, a, theta, omega, alpha_w, tangent, director, ref_twist,
+               xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
+               link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
+               cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
+               pscratch):
+    """The step as ``n`` pieces of ``dt_piece`` from the state (only read) into the buffers,
+    with the step's random numbers held over the pieces (the factorisation passed is for
+    ``dt_piece``). Returns (status, link pairs, vertex pairs, CG iterations, the positions of
+    the last rebuild); on a failed piece the buffers hold nothing usable."""
+    xs, vs, acc = x.copy(), v.copy(), a.copy()
+    ts, os_, als = theta.copy(), omega.copy(), alpha_w.copy()
+    tans, dirs, refs = tangent.copy(), director.copy(), ref_twist.copy()
+    ls, vps, xr = link, vertex, x_ref.copy()
+    status = OK
+    iters = 0
+    for _k in range(n):
+        status, ls2, vps2, rb, iters = attempt(
+            C, dt_piece, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
+            xs, vs, acc, xb, vb, ab, ts, os_, als, tans, dirs, refs,
+            theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
+            ls, vps, xr, row, head_theta, head_force, controlled, cmd_force,
+            cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
+            pdiag, pscratch)
+        if status != OK:
+            break
+        xs[:] = xb
+        vs[:] = vb
+        acc[:] = ab
+        if C.twist_on:
+            ts[:] = theta_b
+            os_[:] = omega_b
+            als[:] = alpha_b
+            tans[:] = tangent_b
+            dirs[:] = director_b
+            refs[:] = ref_twist_b
+        ls, vps = ls2, vps2
+        if rb:
+            xr[:] = xs
+    if status == OK:
+        # the result of the pieces stands in the buffers, as after a plain step
+        xb[:] = xs
+        vb[:] = vs
+        ab[:] = acc
+        if C.twist_on:
+            theta_b[:] = ts
+            omega_b[:] = os_
+            alpha_b[:] = als
+            tangent_b[:] = tans
+            director_b[:] = dirs
+            ref_twist_b[:] = refs
+    return status, ls, vps, iters, xr
+
+
+@njit(cache=True)
 def run_world(S, W, C, k, n_steps):
     """Up to ``n_steps`` committed steps of world k; returns (steps done, status).
 
-    Stops early with the state at the last good step on a failure (TOO_FAR, NOT_FINITE), or
-    with PAIRS_FULL when a new pair list does not fit its buffer (nothing of that step is kept:
+    A step is one `attempt` of dt, or ``C.pieces`` pieces of dt / pieces when dt is above the
+    stability bound (`wormenv.sim.adaptive`). A step that fails (TOO_FAR, NOT_FINITE) or meets
+    a contact stiffer than ``C.stiff_contact`` (STIFF) is taken again from the same state as
+    ``C.pieces * C.substeps`` substeps (`Fidelity.substeps`; 1 turns the retry and the
+    contact rule off). ``S.substepped`` counts the steps taken in more than one piece.
+    Stops early with the state at the last good step when the substeps fail too, or with
+    PAIRS_FULL when a new pair list does not fit its buffer (nothing of that step is kept:
     grow the buffers and call again, and the step is taken exactly as it would have been).
     """
     n_worms = S.x.shape[2]
@@ -132,7 +201,10 @@ def run_world(S, W, C, k, n_steps):
     controlled, cmd_turn = S.controlled[k], S.command_turn[k]
     cmd_force, cmd_vertical = S.command_force[k], S.command_vertical[k]
     nf = C.n_force_normals
-    dt_sub = C.dt / C.substeps
+    n_fine = C.pieces * C.substeps
+    dt_fine = C.dt / n_fine
+    # the contact rule only subdivides: without substeps there is nothing to subdivide into
+    stiff_limit = C.stiff_contact if C.substeps > 1 else np.inf
     done = 0
     status = OK
     for _ in range(n_steps):
@@ -154,63 +226,42 @@ def run_world(S, W, C, k, n_steps):
         for w in range(n_worms):
             for c in range(3):
                 xi_head[w, c] = row[nf + (1 + c) * n_worms + w]
-        status, new_link, new_vertex, rebuilt, iters = attempt(
-            C, C.dt, C.c_prime, C.inv_denom, C.diag, C.off, C.friction_scale,
-            x, v, a, xb, vb, ab, theta, omega, alpha_w, tangent, director, ref_twist,
-            theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
-            link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
-            cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
-            pscratch)
-        substepped = False
+        if C.pieces == 1:
+            status, new_link, new_vertex, rebuilt, iters = attempt(
+                C, C.dt, C.c_prime, C.inv_denom, C.diag, C.off, C.friction_scale, stiff_limit,
+                x, v, a, xb, vb, ab, theta, omega, alpha_w, tangent, director, ref_twist,
+                theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
+                link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
+                cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
+                pscratch)
+            pieced = False
+            xr_keep = x_ref
+        else:
+            status, new_link, new_vertex, iters, xr_keep = _in_pieces(
+                C, C.pieces, C.dt / C.pieces, C.c_prime, C.inv_denom, C.diag, C.off,
+                C.friction_scale, stiff_limit,
+                x, v, a, theta, omega, alpha_w, tangent, director, ref_twist,
+                xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
+                link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
+                cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
+                pscratch)
+            rebuilt = True
+            pieced = True
         retried = False
-        xr_keep = x_ref
         if status != OK and C.substeps > 1:
-            # the same step as substeps of dt / substeps from the same state, with the same
-            # random numbers (the noise is held over the step): carries a stiff collision
+            # the same step as substeps from the same state, with the same random numbers
+            # (the noise is held over the step): carries a stiff collision
             retried = True
-            xs, vs, acc = x.copy(), v.copy(), a.copy()
-            ts, os_, als = theta.copy(), omega.copy(), alpha_w.copy()
-            tans, dirs, refs = tangent.copy(), director.copy(), ref_twist.copy()
-            ls, vps, xr = link, vertex, x_ref.copy()
-            for _k in range(C.substeps):
-                status, ls2, vps2, rb, iters = attempt(
-                    C, dt_sub, C.sub_c_prime, C.sub_inv_denom, C.sub_diag, C.sub_off,
-                    C.sub_friction_scale,
-                    xs, vs, acc, xb, vb, ab, ts, os_, als, tans, dirs, refs,
-                    theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
-                    ls, vps, xr, row, head_theta, head_force, controlled, cmd_force,
-                    cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
-                    pdiag, pscratch)
-                if status != OK:
-                    break
-                xs[:] = xb
-                vs[:] = vb
-                acc[:] = ab
-                if C.twist_on:
-                    ts[:] = theta_b
-                    os_[:] = omega_b
-                    als[:] = alpha_b
-                    tans[:] = tangent_b
-                    dirs[:] = director_b
-                    refs[:] = ref_twist_b
-                ls, vps = ls2, vps2
-                if rb:
-                    xr[:] = xs
-            if status == OK:
-                # the substepped result stands in the buffers, as after a plain step
-                xb[:] = xs
-                vb[:] = vs
-                ab[:] = acc
-                if C.twist_on:
-                    theta_b[:] = ts
-                    omega_b[:] = os_
-                    alpha_b[:] = als
-                    tangent_b[:] = tans
-                    director_b[:] = dirs
-                    ref_twist_b[:] = refs
-                new_link, new_vertex, rebuilt = ls, vps, True
-                substepped = True
-                xr_keep = xr
+            status, new_link, new_vertex, iters, xr_keep = _in_pieces(
+                C, n_fine, dt_fine, C.sub_c_prime, C.sub_inv_denom, C.sub_diag, C.sub_off,
+                C.sub_friction_scale, np.inf,
+                x, v, a, theta, omega, alpha_w, tangent, director, ref_twist,
+                xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
+                link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
+                cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
+                pscratch)
+            rebuilt = True
+            pieced = True
         if status != OK:
             if retried:
                 S.substepped[k] += 1
@@ -218,13 +269,13 @@ def run_world(S, W, C, k, n_steps):
         if rebuilt and not _fits(S, new_link, new_vertex):
             status = PAIRS_FULL
             break
-        if retried:
+        if pieced:
             S.substepped[k] += 1
         # commit
         S.parity[k] = q
         if rebuilt:
             _store_pairs(S, k, new_link, new_vertex)
-            x_ref[:] = xr_keep if substepped else xb
+            x_ref[:] = xr_keep if pieced else xb
         S.iterations[k] = iters
         base = nf
         advance_head_drive(head_theta, head_sign, head_force, controlled, cmd_turn, C.alpha,

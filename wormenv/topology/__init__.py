@@ -9,6 +9,7 @@ from wormenv.topology.contact import (contact_link_matrix, minimum_distance, pai
 from wormenv.topology.knots import (KnotKymograph, KnottedArc, KnotType, knot_kymograph,
                                     knot_type, knotted_arc)
 from wormenv.topology.linking import linking_matrix, linking_number, writhe
+from wormenv.topology.passthrough import PASS_THROUGH_JUMP, pass_through_events
 from wormenv.topology.primitive import PrimitivePaths, primitive_paths
 from wormenv.topology.spacing import head_distances, tangle_spacing
 from wormenv.topology.stats import (BatchTangleStats, TangleStats, batch_tangle_stats,
@@ -20,4 +21,4 @@ __all__ = ["linking_number", "writhe", "linking_matrix", "contact_link_matrix",
            "equilibrium_contact_link",
            "knot_type", "knotted_arc", "knot_kymograph", "KnotType", "KnottedArc",
            "KnotKymograph", "batch_tangle_stats", "BatchTangleStats", "primitive_paths",
-           "PrimitivePaths"]
+           "PrimitivePaths", "pass_through_events", "PASS_THROUGH_JUMP"]
