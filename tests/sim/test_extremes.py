@@ -114,7 +114,11 @@ def test_head_speed_900_mm_s_and_three_times_that(target, force, expected):
 @pytest.mark.parametrize("factor, expected", [(10.0, SUBSTEPPED), (0.1, FINITE)])
 def test_youngs_modulus_ten_times_and_a_tenth(factor, expected):
     E = WORM.youngs_modulus * factor
-    sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=2, worm__youngs_modulus=E)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=2, worm__youngs_modulus=E)
+    # stiffer worms shrink the bound by sqrt(10): the paper's dt is 2.8 bounds, and it says so
+    assert any("above the stability bound" in str(w.message) for w in caught) == (factor > 1)
     outcome, d = run_extreme(sim, 1500)
     assert outcome == expected, d
     if factor > 1:
@@ -326,3 +330,25 @@ def test_lagged_friction_stays_stable_where_vertices_close_in():
     assert sim.substepped == 0
     assert np.all(np.diff(energies) <= 1e-12 * energies[0])
     assert energies[-1] < 0.99 * energies[0]         # friction took energy out
+
+
+# --- the pass-through detector the outcomes rest on -------------------------------------------
+def test_pass_through_events_finds_a_worm_pushed_through_another_and_through_itself():
+    # worm 1 crosses worm 0 at right angles and is pushed down through it: Lk jumps by ~1
+    frames = []
+    for z in np.linspace(1.0, -1.0, 10):
+        x = _pair(0.0, angle=0.5 * math.pi)
+        x[1, :, 2] += z
+        frames.append(x)
+    for within in (None, 3.0):
+        assert pass_through_events(frames, within=within).tolist() == [[5, 0, 1]]
+    # the same motion above worm 0, never through it: no event
+    assert len(pass_through_events(np.array(frames[:5]))) == 0
+    # one worm: a leg along x, then back along y over it, pushed down through the first leg
+    frames = []
+    for z in np.linspace(1.0, -1.0, 10):
+        leg_a = np.stack([np.linspace(-10, 10, 21), np.zeros(21), np.zeros(21)], axis=1)
+        turn = np.array([[10.0, -10.0, z]])
+        leg_b = np.stack([np.zeros(21), np.linspace(-10, 10, 21), np.full(21, z)], axis=1)
+        frames.append(np.concatenate([leg_a, turn, leg_b])[None])
+    assert pass_through_events(frames).tolist() == [[5, 0, 0]]
