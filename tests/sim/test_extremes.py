@@ -71,6 +71,9 @@ def run_extreme(sim, steps, every=10):
                "warnings": [str(w.message) for w in caught], "frames": np.array(frames)}
     assert len(events) == 0, f"pass-through events (frame, a, b): {events.tolist()}"
     if sim.substepped:
+        if sim.pieces == 1 and sim.steps >= 100 and sim.substepped > 0.05 * sim.steps:
+            # heavy substepping is said in a RuntimeWarning (a dt above the bound, at start)
+            assert any("substeps" in w for w in details["warnings"]), details["warnings"]
         return SUBSTEPPED, details
     return FINITE, details
 

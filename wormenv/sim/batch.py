@@ -48,7 +48,7 @@ MIN_INITIAL_SEPARATION = 1.0
 # apart with V(p) at p >= 0.2 (the authors' 21-worm tangle has 0.79 mm = 1.58 h: p = 0.37,
 # 1.8e5 nJ of contact energy, released at ~4 m/s in the first steps).
 MIN_INITIAL_SEGMENT_GAP = 2.0
-# Warn once when more than this fraction of a call's steps needed the substep retry: the run
+# Warn once when more than this fraction of a run's steps needed the substep retry: the run
 # is then several times slower than its dt suggests (issue: paper-fast at 5 dt substepped 99 %).
 SUBSTEP_WARNING_FRACTION = 0.05
 # Pair-list rows kept per link to start with; the buffers grow when a list does not fit.
@@ -420,8 +420,6 @@ class Batch:
                     selected[check_int("worlds", int(k), lo=0, hi=K - 1)] = True
         remaining = np.where(selected & ~self.unstable, n, 0).astype(np.int64)
         failed = np.zeros(K, dtype=bool)
-        before = self.state.substepped.copy()
-        steps_before = self.state.steps.copy()
         done = np.zeros(K, dtype=np.int64)
         status = np.zeros(K, dtype=np.int64)
         while remaining.any():
@@ -440,7 +438,7 @@ class Batch:
                 self.unstable[k] = failed[k] = True
                 remaining[k] = 0
                 self.messages[k] = self._failure_message(k, int(status[k]))
-        self._check_substeps(before, steps_before)
+        self._check_substeps()
         return failed
 
     def _run(self, todo, done, status):
@@ -480,11 +478,12 @@ class Batch:
                           f"of dt / {self.pieces} (counted in substepped), so it costs "
                           f"{self.pieces}x", RuntimeWarning, stacklevel=4)
 
-    def _check_substeps(self, before, steps_before) -> None:
+    def _check_substeps(self) -> None:
         import warnings
 
-        taken = int((self.state.steps - steps_before).sum())
-        sub = int((self.state.substepped - before).sum())
+        # counted over the whole run so far, so that a run stepped in short calls warns too
+        taken = int(self.state.steps.sum())
+        sub = int(self.state.substepped.sum())
         if (not self._warned_substeps and taken >= 100
                 and sub > SUBSTEP_WARNING_FRACTION * taken):
             self._warned_substeps = True
