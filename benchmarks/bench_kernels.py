@@ -25,8 +25,9 @@ from datetime import datetime, timezone
 
 import numpy as np
 
+from wormenv import broadphase
 from wormenv.params import WormParams
-from wormenv.sim import contact, elastic, friction, grid, twist
+from wormenv.sim import contact, elastic, friction, twist
 
 try:                      # the Verlet skin in worm radii, as the simulator builds its lists
     from wormenv.sim.simulator import SKIN_FRACTION as SKIN_RADII
@@ -103,11 +104,11 @@ def measure(x: np.ndarray, worm: WormParams, repeats: int, clock=time.process_ti
     tangent, director = twist.initial_reference_frame(x)
     ref_twist = np.zeros((x.shape[0], x.shape[1] - 2))
 
-    cut_paper = grid.link_cutoff(h_link, longest, "paper", skin)
-    cut_segment = grid.link_cutoff(h_link, longest, "segment", skin)
-    paper_pairs = grid.link_pairs(x, cut_paper, 0.0)
-    segment_pairs = grid.link_pairs(x, cut_segment, 0.0)
-    vpairs = grid.vertex_pairs(x, 2 * h_vertex + skin, 0.0)
+    cut_paper = broadphase.link_cutoff(h_link, longest, "paper", skin)
+    cut_segment = broadphase.link_cutoff(h_link, longest, "segment", skin)
+    paper_pairs = broadphase.link_pairs(x, cut_paper, 0.0)
+    segment_pairs = broadphase.link_pairs(x, cut_segment, 0.0)
+    vpairs = broadphase.vertex_pairs(x, 2 * h_vertex + skin, 0.0)
     fa, fb, fc = friction.friction_pairs(x, paper_pairs, h_link, l0)
     touching = int(np.count_nonzero(
         np.linalg.norm(0.5 * (x[paper_pairs[:, 0], paper_pairs[:, 1]]
@@ -127,9 +128,9 @@ def measure(x: np.ndarray, worm: WormParams, repeats: int, clock=time.process_ti
         "twist_forces": lambda: twist.twist_forces(x, theta, ref_twist, l0,
                                                    worm.twisting_stiffness, forces, torques),
         "twist_viscous_torques": lambda: twist.twist_viscous_torques(x, omega, l0, 1.0, torques),
-        "link_pairs (paper cutoff)": lambda: grid.link_pairs(x, cut_paper, 0.0),
-        "link_pairs (segment cutoff)": lambda: grid.link_pairs(x, cut_segment, 0.0),
-        "vertex_pairs": lambda: grid.vertex_pairs(x, 2 * h_vertex + skin, 0.0),
+        "link_pairs (paper cutoff)": lambda: broadphase.link_pairs(x, cut_paper, 0.0),
+        "link_pairs (segment cutoff)": lambda: broadphase.link_pairs(x, cut_segment, 0.0),
+        "vertex_pairs": lambda: broadphase.vertex_pairs(x, 2 * h_vertex + skin, 0.0),
         "paper_link_contact": lambda: contact.paper_link_contact(x, paper_pairs, K, h_link, p0,
                                                                  forces),
         "segment_link_contact": lambda: contact.segment_link_contact(x, segment_pairs, K,

@@ -35,9 +35,9 @@ import numpy as np
 from numba import njit
 
 from wormenv._validate import check_choice, check_positive
+from wormenv.geometry import point_segment_distance_sq
 from wormenv.topology.contact import touching_pairs
 from wormenv.topology.curves import pack_curves
-from wormenv.topology.spacing import _point_segment_distance_sq
 
 FORMATS = ("xyz", "vtk", "json")
 SUFFIXES = {"xyz": ".xyz", "vtk": ".pvd", "json": ".json"}
@@ -54,8 +54,8 @@ def _vertex_contact_degree(flat, offsets, pairs, cutoff_sq, degree):
             b = pairs[p, 1 - side]
             for v in range(offsets[a], offsets[a + 1]):
                 for s in range(offsets[b], offsets[b + 1] - 1):
-                    if _point_segment_distance_sq(flat[v, 0], flat[v, 1], flat[v, 2],
-                                                  flat, s) < cutoff_sq:
+                    if point_segment_distance_sq(flat[v, 0], flat[v, 1], flat[v, 2],
+                                                 flat, s) < cutoff_sq:
                         degree[v] += 1
                         break
 

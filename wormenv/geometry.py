@@ -1,5 +1,7 @@
 """Segment geometry shared by the simulator and the topology: closest points of two segments.
 
+(Which pairs of segments to test at all is the broadphase's question: `wormenv.broadphase`.)
+
 One routine, one convention, below both `wormenv.sim` (closest-point contact, the start check)
 and `wormenv.topology` (the contact test of T_c, eq. 2: the minimum distance of two links):
 
@@ -75,3 +77,30 @@ def segment_distance_sq(ax, ay, az, bx, by, bz, cx, cy, cz, ex, ey, ez):
     dy = r1 + s * d11 - t * d21
     dz = r2 + s * d12 - t * d22
     return dx * dx + dy * dy + dz * dz
+
+
+@njit(cache=True)
+def segment_distance_sq_at(x, a, b):
+    """Squared minimum distance between the segments x[a]-x[a+1] and x[b]-x[b+1] of a packed
+    (m, 3) vertex array."""
+    return segment_distance_sq(x[a, 0], x[a, 1], x[a, 2], x[a + 1, 0], x[a + 1, 1], x[a + 1, 2],
+                               x[b, 0], x[b, 1], x[b, 2], x[b + 1, 0], x[b + 1, 1], x[b + 1, 2])
+
+
+@njit(cache=True)
+def point_segment_distance_sq(px, py, pz, x, s):
+    """Squared distance from the point p to the segment x[s]-x[s+1] of a packed (m, 3) vertex
+    array (a zero-length segment: the distance to its start)."""
+    dx = x[s + 1, 0] - x[s, 0]
+    dy = x[s + 1, 1] - x[s, 1]
+    dz = x[s + 1, 2] - x[s, 2]
+    rx = px - x[s, 0]
+    ry = py - x[s, 1]
+    rz = pz - x[s, 2]
+    e = dx * dx + dy * dy + dz * dz
+    t = (rx * dx + ry * dy + rz * dz) / e if e > 0.0 else 0.0
+    t = min(max(t, 0.0), 1.0)
+    ex = rx - t * dx
+    ey = ry - t * dy
+    ez = rz - t * dz
+    return ex * ex + ey * ey + ez * ez

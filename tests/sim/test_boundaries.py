@@ -146,7 +146,7 @@ def test_periodic_contact_through_a_face_equals_free_contact(model):
 
 
 def test_periodic_box_must_hold_three_contact_ranges():
-    """The minimum image (wormenv.sim.periodic) is exact while a side holds three contact
+    """The minimum image (wormenv.periodic) is exact while a side holds three contact
     ranges; the worms themselves may be longer than a side."""
     from wormenv.sim import Fidelity
 

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from tests.sim.test_elastic import fd_gradient, random_worms
+from wormenv.broadphase import link_pairs, vertex_pairs
 from wormenv.params import WormParams
 from wormenv.sim.contact import (closest_parameters, contact_energy_density,
                                  contact_force_magnitude, paper_link_contact,
                                  segment_link_contact, vertex_contact)
-from wormenv.sim.grid import link_pairs, vertex_pairs
 
 P = WormParams()
 K, P0 = P.contact_stiffness, P.contact_stiffening

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from tests.sim.test_elastic import random_worms
+from wormenv.broadphase import link_pairs
 from wormenv.params import WormParams
 from wormenv.sim.friction import (add_friction_forces, friction_laplacian, friction_pairs,
                                   twist_friction_torques)
-from wormenv.sim.grid import link_pairs
 
 P = WormParams()
 H = P.link_contact_radius

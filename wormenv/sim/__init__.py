@@ -6,13 +6,17 @@ Layout (a newcomer's map; each module imports only from the rows above it):
 |---|---|
 | `state` | the `State` record of K worlds, its `Consts`, checkpoints of exactly that record |
 | `elastic`, `twist`, `contact`, `friction`, `boundaries`, `drive` | one law each (kernels) |
-| `periodic`, `grid`, `neighbours` | the displacement in a periodic box, the cell grid, Verlet lists |
+| `neighbours` | Verlet lists, over `wormenv.broadphase` (the one cell list, shared with the topology) |
 | `forces` | all forces of one world composed from the laws |
 | `integrator` | the scheme's pieces and the one velocity solve |
 | `step` | the one compiled step, and its loops over worlds (serial and threaded) |
 | `batch` | `Batch`: K worlds stepped together |
 | `simulator` | `Simulator`: one world with the single-world API |
 | `scenes` | starts made by simulating or relaxing; resolving names and paths |
+
+Below the simulator, shared with `wormenv.topology`: `wormenv.geometry` (closest points of two
+segments), `wormenv.broadphase` (the cell list of pair search) and `wormenv.periodic` (the
+minimum image of a periodic box).
 
 >>> from wormenv.sim import Simulator
 >>> sim = Simulator.from_preset("paper-slow", ic="8_worms", gamma=2.0, seed=0)  # doctest: +SKIP

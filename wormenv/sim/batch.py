@@ -21,11 +21,11 @@ import math
 import numba
 import numpy as np
 
+from wormenv import broadphase as bp
 from wormenv._validate import check_finite, check_int
 from wormenv.errors import SimulationUnstable
 from wormenv.params import Params, preset
 from wormenv.sim import boundaries as bd
-from wormenv.sim import grid as gr
 from wormenv.sim import integrator as it
 from wormenv.sim import state as st
 from wormenv.sim import step as sp
@@ -98,7 +98,7 @@ def check_model(params: Params, fidelity: Fidelity, scene, C: st.Consts) -> floa
                          f"{MAX_PIECES * dt_bound:.4g} (Fidelity.dt_factor; above "
                          f"{dt_bound:.4g} s each step is taken in pieces)")
     if scene.kind == "periodic" and (C.link_model != 0 or C.vertex_on):
-        # the grid's minimum image is exact while a side holds three cells of the largest
+        # the broadphase's minimum image is exact while a side holds three cells of the largest
         # cutoff; edges may stretch to 3 l0 (the start's limit) under segment contact
         cutoff = max(2.0 * C.h_link + C.skin + (3.0 * C.rest_length if C.link_model == 2 else 0),
                      2.0 * C.h_vertex + C.skin if C.vertex_on else 0.0)
@@ -144,7 +144,7 @@ def check_start(x: np.ndarray, scene, C: st.Consts, radius: float) -> None:
     if C.link_model == 0 and not C.vertex_on:
         return                       # without contact worms pass through each other freely
     limit = MIN_INITIAL_SEPARATION * radius
-    pairs = gr.link_pairs(x, limit, 0.0, 1, C.box)
+    pairs = bp.link_pairs(x, limit, 0.0, 1, C.box)
     if pairs.shape[0]:
         mid = 0.5 * (x[:, 1:] + x[:, :-1])
         r = mid[pairs[:, 0], pairs[:, 1]] - mid[pairs[:, 2], pairs[:, 3]]
@@ -159,7 +159,7 @@ def check_start(x: np.ndarray, scene, C: st.Consts, radius: float) -> None:
                          f"contact range")
     if C.link_model == 2:
         limit = MIN_INITIAL_SEGMENT_GAP * radius
-        pairs = gr.link_pairs(x, limit + float(edges.max()), 0.0, C.link_exclude, C.box)
+        pairs = bp.link_pairs(x, limit + float(edges.max()), 0.0, C.link_exclude, C.box)
         if pairs.shape[0]:
             gaps = segment_gaps(x, pairs, 2.0 * C.h_link)
             i = int(np.argmin(gaps))
@@ -344,7 +344,7 @@ class Batch:
         if status[k] in (st.TOO_FAR, st.NOT_FINITE):
             x = positions_of(S, k)
             mid = 0.5 * (x[:, 1:] + x[:, :-1])
-            pairs = gr.link_pairs(x, 2.0 * self.consts.h_link, 0.0, 1, self.consts.box)
+            pairs = bp.link_pairs(x, 2.0 * self.consts.h_link, 0.0, 1, self.consts.box)
             closest = ""
             if pairs.shape[0]:
                 d = np.linalg.norm(mid[pairs[:, 0], pairs[:, 1]] - mid[pairs[:, 2], pairs[:, 3]],

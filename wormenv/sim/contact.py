@@ -8,7 +8,7 @@ The law is a function of the overlap p = 1 - d / (2 h_eff) of two pieces of worm
 with K the bulk modulus (Pa) and p0 = 100 the stiffening. The continuum force
 f(s) = -int dsigma x'(s) . x'(sigma) dV/dp r_hat, integrated over the two links, puts the force
 w dV/dp along the line between them, with a weight w (mm^2) that is the product of the links'
-arc-length elements. Each pair of the ``(M, 4)`` pair list (``wormenv.sim.grid``) contributes
+arc-length elements. Each pair of the ``(M, 4)`` pair list (``wormenv.broadphase``) contributes
 the energy 2 h_eff w V(p) (nJ), whose derivative in d is -w dV/dp. The kernels add the forces
 into ``forces`` and return the summed energy.
 
@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit
 
 from wormenv.geometry import closest_parameters, segment_distance_sq  # noqa: F401
-from wormenv.sim.periodic import open_box, wrap
+from wormenv.periodic import open_box, wrap
 
 # Pieces of worm closer than this (mm) have no defined direction between them.
 _TINY = 1e-300
@@ -64,7 +64,7 @@ def contact_force_magnitude(p, K, p0):
 
 @njit(cache=True)
 def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box, whole_end_force):
-    """The body of :func:`paper_link_contact`; ``box`` as in ``wormenv.sim.periodic``."""
+    """The body of :func:`paper_link_contact`; ``box`` as in ``wormenv.periodic``."""
     two_h = 2.0 * h_eff
     last = x.shape[1] - 1
     energy = 0.0
@@ -151,7 +151,7 @@ def _arc_gap(x, w, i, j):
 
 @njit(cache=True)
 def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
-    """The body of :func:`segment_link_contact`; ``box`` as in ``wormenv.sim.periodic``."""
+    """The body of :func:`segment_link_contact`; ``box`` as in ``wormenv.periodic``."""
     two_h = 2.0 * h_eff
     fixed_weight = rest_length > 0.0
     energy = 0.0
@@ -279,7 +279,7 @@ def _chord_ends(k, n_vertices):
 
 @njit(cache=True)
 def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
-    """The body of :func:`vertex_contact`; ``box`` as in ``wormenv.sim.periodic``."""
+    """The body of :func:`vertex_contact`; ``box`` as in ``wormenv.periodic``."""
     n_vertices = x.shape[1]
     two_h = 2.0 * h_eff
     fixed_weight = rest_length > 0.0

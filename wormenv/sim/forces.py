@@ -14,7 +14,7 @@ Each law is its own kernel in its own module and cites its equation there:
 | head drive | `drive.head_drive_forces`, `drive.head_vertical_forces` | eq. 11b / 21a |
 
 The pair lists they act on come from `wormenv.sim.neighbours`; periodic boxes enter only through
-``C.box`` (`wormenv.sim.periodic`). Everything here is compiled and takes one world's arrays and
+``C.box`` (`wormenv.periodic`). Everything here is compiled and takes one world's arrays and
 the `Consts` record ``C``: the step, the initial acceleration and `Simulator.energy` all call
 these same functions.
 """

@@ -16,8 +16,8 @@ Which vertices are coupled, as the authors' code decides it: for every link pair
 contact -- Theta[p] with p = 1 - |m_i - m_j| / (2 h) from the link midpoints -- the vertex pairs
 (i, j) and (i + 1, j + 1). Pass ``h`` = the link contact radius h_eff (1.25 h) so that friction
 acts exactly between links that press on each other, and a link pair list built with a cutoff of
-at least 2 h (``grid.link_pairs``); neighbouring links along a worm are already absent from it,
-which realises |sigma - s| > 2h.
+at least 2 h (``broadphase.link_pairs``); neighbouring links along a worm are already absent
+from it, which realises |sigma - s| > 2h.
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 from scipy import sparse
 
-from wormenv.sim.periodic import open_box, wrap
+from wormenv.periodic import open_box, wrap
 
 # |x_a - x_b| is floored at this fraction of 2h so that c_ab stays bounded for vertices that
 # (unphysically) coincide; in contact they are ~2h apart.
@@ -44,7 +44,7 @@ def _midpoint_gap2(x, wa, i, wb, j, box):
 
 @njit(cache=True)
 def _friction_pairs(x, pairs, h, l0, box):
-    """The body of :func:`friction_pairs`; ``box`` as in ``wormenv.sim.periodic``."""
+    """The body of :func:`friction_pairs`; ``box`` as in ``wormenv.periodic``."""
     n_vertices = x.shape[1]
     n_edges = n_vertices - 1
     contact2 = 4.0 * h * h
@@ -125,7 +125,7 @@ def friction_laplacian(flat_a, flat_b, coefficient, n_total):
 
 @njit(cache=True)
 def _twist_friction_torques(x, v, pairs, h, zeta_tw_j, torques, box):
-    """The body of :func:`twist_friction_torques`; ``box`` as in ``wormenv.sim.periodic``."""
+    """The body of :func:`twist_friction_torques`; ``box`` as in ``wormenv.periodic``."""
     contact2 = 4.0 * h * h
     floor4 = ((_MIN_DISTANCE_FRACTION * 2.0 * h) ** 2) ** 2
     for q in range(pairs.shape[0]):

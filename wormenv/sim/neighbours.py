@@ -1,4 +1,5 @@
-"""Neighbour search of the simulator: Verlet pair lists from the cell grid (`wormenv.sim.grid`).
+"""Neighbour search of the simulator: Verlet pair lists from the broadphase (`wormenv.broadphase`,
+the cell list the topology shares).
 
 A list holds every pair within the contact range plus a skin (``Consts.skin``). It stays valid
 while no distance between two pieces of worm can have shrunk by more than the skin since it was
@@ -12,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from wormenv.sim import grid as gr
+from wormenv import broadphase as bp
 
 
 @njit(cache=True)
@@ -60,11 +61,11 @@ def rebuild(x, C):
         cutoff = 2.0 * C.h_link + C.skin
         if C.link_model == 2:
             cutoff += longest_edge(x)
-        link = gr.link_pairs(x, cutoff, 0.0, C.link_exclude, C.box)
+        link = bp.link_pairs(x, cutoff, 0.0, C.link_exclude, C.box)
     else:
         link = np.zeros((0, 4), dtype=np.int64)
     if C.vertex_on:
-        vertex = gr.vertex_pairs(x, 2.0 * C.h_vertex + C.skin, 0.0, 1, C.box)
+        vertex = bp.vertex_pairs(x, 2.0 * C.h_vertex + C.skin, 0.0, 1, C.box)
     else:
         vertex = np.zeros((0, 4), dtype=np.int64)
     return link, vertex

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from wormenv import broadphase as bp
 from wormenv._validate import check_finite, check_int, check_positive
 from wormenv.params import SIM_LENGTH_MM, WormParams, preset
 from wormenv.sim import contact as ct
 from wormenv.sim import elastic as el
-from wormenv.sim import grid as gr
 from wormenv.sim import initial
 from wormenv.sim.batch import MIN_INITIAL_SEGMENT_GAP
 from wormenv.sim.fidelity import FIDELITY_PRESETS
@@ -209,7 +209,7 @@ def relax_overlaps(ic, worm_params: WormParams | None = None, *, min_gap: float 
     forces = np.zeros_like(x)
     for _ in range(max_iter):
         longest = float(np.linalg.norm(np.diff(x, axis=1), axis=-1).max())
-        pairs = gr.link_pairs(x, 2.0 * h_eff + longest, 0.0, exclude)
+        pairs = bp.link_pairs(x, 2.0 * h_eff + longest, 0.0, exclude)
         gaps = ct.segment_gaps(x, pairs, 2.0 * h_eff) if pairs.shape[0] else np.full(1, np.inf)
         if float(gaps.min()) >= target:
             return InitialCondition(x, dish_radius, base if name is None else name)

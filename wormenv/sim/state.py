@@ -81,7 +81,7 @@ class Consts(NamedTuple):
     floor_on: bool
     dish_radius: float         # mm (0 without a dish)
     wall_stiffness: float      # uN/mm
-    box: np.ndarray            # (3,) periodic sides, mm; zeros: open (wormenv.sim.periodic)
+    box: np.ndarray            # (3,) periodic sides, mm; zeros: open (wormenv.periodic)
     noise_amp: np.ndarray      # (n,) sqrt(2 D_b l_k / dt), zeros without noise
     n_force_normals: int       # force-noise normals per step
     n_twist_normals: int       # twist-noise normals per step

@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit
 
 from wormenv._validate import as_real_array, check_choice, check_int, check_range
-from wormenv.topology.contact import _segment_distance_sq
+from wormenv.geometry import segment_distance_sq
 from wormenv.topology.curves import as_curve
 
 CLOSURES = ("random", "mi")
@@ -128,10 +128,10 @@ def _crossings(points, px, py, h, top_from, tol, seg_a, seg_b, par_a, par_b, a_o
             t = o_c / (o_c - o_d)                 # along segment j
             if j >= top_from:
                 i_over = False          # (the two top segments are neighbours: never tested)
-            elif _segment_distance_sq(points[i, 0], points[i, 1], points[i, 2],
-                                      points[i1, 0], points[i1, 1], points[i1, 2],
-                                      points[j, 0], points[j, 1], points[j, 2],
-                                      points[j1, 0], points[j1, 1], points[j1, 2]) <= tol * tol:
+            elif segment_distance_sq(points[i, 0], points[i, 1], points[i, 2],
+                                     points[i1, 0], points[i1, 1], points[i1, 2],
+                                     points[j, 0], points[j, 1], points[j, 2],
+                                     points[j1, 0], points[j1, 1], points[j1, 2]) <= tol * tol:
                 i_over = False                    # they meet in 3D: a tie, to the later one
             else:
                 i_over = h[i] + s * (h[i1] - h[i]) > h[j] + t * (h[j1] - h[j])

@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from wormenv._validate import check_int, check_positive, check_range
-from wormenv.topology.contact import _cell_hash, _segment_distance_sq_at
+from wormenv.geometry import segment_distance_sq_at
 from wormenv.topology.curves import pack_curves
 from wormenv.topology.stats import default_radius
 
@@ -47,6 +47,11 @@ _STENCIL = np.array([(0, 0, 0)] + [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0
                                    for k in (-1, 0, 1)
                                    if (i, j, k) > (0, 0, 0)], dtype=np.int64)
 _OMEGA = 0.5         # damped Jacobi: below 1, so that the zigzag mode decays too
+
+
+@njit(cache=True)
+def _cell_hash(cx, cy, cz, mask):
+    return ((cx * 73856093) ^ (cy * 19349663) ^ (cz * 83492791)) & mask
 
 
 @njit(cache=True)
@@ -150,7 +155,7 @@ def _segment_pairs(x, seg, worm, cutoff):
                     g += (mid[k, d] - mid[m, d]) ** 2
                 if g >= reach * reach:
                     continue
-                if _segment_distance_sq_at(x, seg[k], seg[m]) < cutoff_sq:
+                if segment_distance_sq_at(x, seg[k], seg[m]) < cutoff_sq:
                     out_p.append(seg[k])
                     out_q.append(seg[m])
     p = np.empty(len(out_p), dtype=np.int64)
@@ -241,7 +246,7 @@ def _relax(x, seg, worm, movable, contact, step, n_iter, tol, sweeps, skin):
         for k in range(p.shape[0]):
             a = p[k]
             b = q[k]
-            dist = math.sqrt(_segment_distance_sq_at(x, a, b))
+            dist = math.sqrt(segment_distance_sq_at(x, a, b))
             d_min = min(d_min, dist)
             if dist < (1.0 + 2.0 * step) * contact:
                 near[n_near] = k
@@ -352,7 +357,7 @@ def _kinks(x, offsets, worm, contact, kink_angle):
     p, q = _segment_pairs(x, seg, worm, 1.05 * contact)
     near = [dict() for _ in range(len(x))]         # vertex -> {partner worm: distance}
     for a, b in zip(p, q):
-        d = math.sqrt(_segment_distance_sq_at(x, a, b))
+        d = math.sqrt(segment_distance_sq_at(x, a, b))
         for u, other in ((a, worm[b]), (a + 1, worm[b]), (b, worm[a]), (b + 1, worm[a])):
             near[u][other] = min(near[u].get(other, np.inf), d)
     kinks, partners = [], []

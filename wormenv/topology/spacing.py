@@ -8,26 +8,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from wormenv.topology.contact import _CHUNK, _box_gap_sq, _chunk_boxes
+from wormenv.broadphase import CHUNK, box_gap_sq, chunk_boxes
+from wormenv.geometry import point_segment_distance_sq
 from wormenv.topology.curves import pack_curves
-
-
-@njit(cache=True)
-def _point_segment_distance_sq(px, py, pz, flat, s):
-    """Squared distance from the point p to the segment flat[s]-flat[s+1]."""
-    dx = flat[s + 1, 0] - flat[s, 0]
-    dy = flat[s + 1, 1] - flat[s, 1]
-    dz = flat[s + 1, 2] - flat[s, 2]
-    rx = px - flat[s, 0]
-    ry = py - flat[s, 1]
-    rz = pz - flat[s, 2]
-    e = dx * dx + dy * dy + dz * dz
-    t = (rx * dx + ry * dy + rz * dz) / e if e > 0.0 else 0.0
-    t = min(max(t, 0.0), 1.0)
-    ex = rx - t * dx
-    ey = ry - t * dy
-    ez = rz - t * dz
-    return ex * ex + ey * ey + ez * ez
 
 
 @njit(cache=True)
@@ -36,7 +19,7 @@ def _nearest_other(flat, offsets, vertex_of_curve):
 
     Chunk boxes whose distance from the point already exceeds the best found are skipped.
     """
-    chunk_box, chunk_start = _chunk_boxes(flat, offsets)
+    chunk_box, chunk_start = chunk_boxes(flat, offsets)
     n = offsets.shape[0] - 1
     out = np.empty(n)
     point_box = np.empty((1, 6))
@@ -50,13 +33,13 @@ def _nearest_other(flat, offsets, vertex_of_curve):
             if j == i:
                 continue
             for c in range(chunk_start[j], chunk_start[j + 1]):
-                if _box_gap_sq(point_box, 0, chunk_box, c) >= best:
+                if box_gap_sq(point_box, 0, chunk_box, c) >= best:
                     continue
-                s0 = offsets[j] + (c - chunk_start[j]) * _CHUNK
-                s1 = min(s0 + _CHUNK, offsets[j + 1] - 1)
+                s0 = offsets[j] + (c - chunk_start[j]) * CHUNK
+                s1 = min(s0 + CHUNK, offsets[j + 1] - 1)
                 for s in range(s0, s1):
-                    best = min(best, _point_segment_distance_sq(flat[v, 0], flat[v, 1],
-                                                                flat[v, 2], flat, s))
+                    best = min(best, point_segment_distance_sq(flat[v, 0], flat[v, 1],
+                                                               flat[v, 2], flat, s))
         out[i] = np.sqrt(best)
     return out
 

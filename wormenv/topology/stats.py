@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import connected_components
 
 from wormenv._validate import as_real_array, check_int, check_positive
 from wormenv.params import WormParams
-from wormenv.topology.contact import (DISTANCES, _close_pairs_kernel, check_distance,
+from wormenv.topology.contact import (DISTANCES, check_distance, close_curve_pairs,
                                       contact_link_from_pairs, touching_pairs)
 from wormenv.topology.curves import pack_curves
 from wormenv.topology.linking import _link_pairs
@@ -222,21 +222,6 @@ def equilibrium_contact_link(times, tc, alpha: float, start: float = EQUILIBRIUM
 
 # ---------------------------------------------------------------------- K worlds in one call
 @njit(cache=True)
-def _curve_boxes_kernel(flat, offsets):
-    n = offsets.shape[0] - 1
-    box = np.empty((n, 6))
-    for k in range(n):
-        for d in range(3):
-            box[k, d] = flat[offsets[k], d]
-            box[k, d + 3] = flat[offsets[k], d]
-        for v in range(offsets[k] + 1, offsets[k + 1]):
-            for d in range(3):
-                box[k, d] = min(box[k, d], flat[v, d])
-                box[k, d + 3] = max(box[k, d + 3], flat[v, d])
-    return box
-
-
-@njit(cache=True)
 def _find(parent, i):
     while parent[i] != i:
         parent[i] = parent[parent[i]]
@@ -250,9 +235,7 @@ def _world_contact(flat, offsets, radius, mode, contact_link, labels):
     (numbered in order of each component's lowest worm, as scipy's connected_components);
     returns the number of touching pairs. The same kernels as `TangleStats`."""
     n = offsets.shape[0] - 1
-    box = _curve_boxes_kernel(flat, offsets)
-    order = np.argsort(box[:, 0], kind="mergesort")
-    pairs, _ = _close_pairs_kernel(flat, offsets, box, order, 2.0 * radius, True, mode)
+    pairs, _ = close_curve_pairs(flat, offsets, 2.0 * radius, True, mode)
     links = np.empty(pairs.shape[0])
     _link_pairs(flat, offsets, pairs, links)
     contact_link[:, :] = 0.0

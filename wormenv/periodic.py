@@ -1,15 +1,17 @@
 """Periodicity, in one place: the displacement between two points of a periodic box.
 
 As in JAX-MD, a periodic scene is handled only where a difference of two positions is taken:
-every kernel that measures a distance between two pieces of worm (contact, friction, the cell
-grid) calls :func:`wrap` on each coordinate difference with the box side of that axis. Worms are
-never cut or moved into the box: each stays one continuous curve, so stretching, bending and
-twist need no change, and a worm may drift through any number of periods.
+every kernel that measures a distance between two pieces of worm (the simulator's contact and
+friction, the broadphase `wormenv.broadphase`) calls :func:`wrap` on each coordinate difference
+with the box side of that axis. It lives below the simulator, next to `wormenv.geometry`, so
+that the broadphase, which the topology shares, takes a box without importing the simulator.
+Worms are never cut or moved into the box: each stays one continuous curve, so stretching,
+bending and twist need no change, and a worm may drift through any number of periods.
 
 ``box`` is a float64 array (Lx, Ly, Lz) in mm; a side <= 0 leaves that axis open, so
 ``open_box()`` (zeros) is free space and a slab periodic in x and y alone is (Lx, Ly, 0). The
 minimum image is the right distance only while every contact range (with the Verlet skin) is
-below half a side; ``min_periodic_side`` says how long a side must be (the grid's cells need
+below half a side; ``min_periodic_side`` says how long a side must be (the broadphase needs
 three cells per side).
 """
 from __future__ import annotations

@@ -1,11 +1,14 @@
-"""Cell-grid broadphase: identical to a brute-force search, neighbours excluded, sane edge cases."""
+"""The broadphase shared by the simulator and the topology (wormenv.broadphase): identical to a
+brute-force search, neighbours excluded, sane edge cases; ragged groups with a reach per point
+(the topology's segments) and the curve-box sweep."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from tests.sim.test_elastic import random_worms
-from wormenv.sim.grid import link_cutoff, link_pairs, vertex_pairs
+from wormenv.broadphase import (box_gap_sq, close_pairs, curve_boxes, curves_near_others,
+                                link_cutoff, link_pairs, vertex_pairs)
 
 
 def brute_force(points, cutoff, exclude, box=None):
@@ -110,3 +113,61 @@ def test_periodic_box_must_hold_three_cells():
     x[1, :, 0] = 1.0
     with pytest.raises(ValueError, match="box"):
         link_pairs(x, 2.0, 0.0, 1, box=np.array([5.0, 10.0, 10.0]))
+
+
+def brute_force_reach(points, offsets, cutoff, exclude, reach, box=None):
+    """Rows (g_a, k_a, g_b, k_b) of ragged groups with |p_a - p_b| < cutoff + reach_a + reach_b."""
+    group = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    found = set()
+    for a in range(len(points)):
+        for b in range(a + 1, len(points)):
+            r = points[a] - points[b]
+            if box is not None:
+                on = box > 0
+                r[on] -= box[on] * np.round(r[on] / box[on])
+            ga, gb = group[a], group[b]
+            ka, kb = a - offsets[ga], b - offsets[gb]
+            if ga == gb and kb - ka <= exclude:
+                continue
+            if np.linalg.norm(r) < cutoff + reach[a] + reach[b]:
+                found.add((ga, ka, gb, kb))
+    return found
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_ragged_groups_with_reach_match_brute_force(seed):
+    """The topology's use: curves of different lengths, each point a segment centre with its
+    half length as reach, no pair within one curve (or with a periodic box, some)."""
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(1, 30, size=7)
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    points = rng.uniform(0.0, 12.0, size=(offsets[-1], 3))
+    reach = rng.uniform(0.0, 0.8, size=offsets[-1])
+    for cutoff, exclude, box in ((1.0, int(offsets[-1]), None), (0.6, 2, None),
+                                 (0.7, 1, np.array([12.0, 0.0, 12.0]))):
+        got = close_pairs(points, offsets, cutoff, 0.0, exclude,
+                          np.zeros(3) if box is None else box, reach)
+        want = brute_force_reach(points, offsets, cutoff, exclude, reach, box)
+        assert len(want) > 0
+        assert as_set(got) == want
+    # an empty reach is a reach of zero everywhere, row for row
+    got = close_pairs(points, offsets, 1.5, 0.0, 1, np.zeros(3), np.empty(0))
+    same = close_pairs(points, offsets, 1.5, 0.0, 1, np.zeros(3), np.zeros(offsets[-1]))
+    np.testing.assert_array_equal(got, same)
+    assert as_set(got) == brute_force_reach(points, offsets, 1.5, 1, np.zeros(offsets[-1]))
+
+
+def test_curves_near_others_is_the_brute_force_box_test():
+    rng = np.random.default_rng(5)
+    x = random_worms(rng, n_worms=12, n_vertices=8, l0=1.0, bend=0.8, spacing=9.0)
+    flat = x.reshape(-1, 3)
+    offsets = np.arange(13, dtype=np.int64) * 8
+    box = curve_boxes(flat, offsets)
+    np.testing.assert_array_equal(box[:, :3], x.min(axis=1))
+    np.testing.assert_array_equal(box[:, 3:], x.max(axis=1))
+    for cutoff in (0.5, 2.0, 6.0):
+        near = curves_near_others(box, cutoff)
+        want = [any(box_gap_sq(box, i, box, j) < cutoff ** 2 for j in range(12) if j != i)
+                for i in range(12)]
+        assert near.tolist() == want
+        assert 0 < sum(want) < 12                   # some curves near another, some alone
