@@ -21,9 +21,10 @@ The relaxation is damped and noise free. Each iteration
    another: the topology of the tangle is kept exactly, not just discouraged.
 
 A worm may pass through itself (as in the standard analysis, intra-chain contacts are off),
-so a worm's own knot is pulled tight and disappears. Segment pairs come from a hashed cell grid
-rebuilt every ``rebuild`` iterations with a margin that covers the largest motion until the
-next rebuild (a Verlet list), so the cost grows with the number of worms, not its square.
+so a worm's own knot is pulled tight and disappears. Segment pairs come from the broadphase the
+simulator and the contact test share (`wormenv.broadphase`), listed with a margin that covers
+the largest motion until the next rebuild (a Verlet list), so the cost grows with the number of
+worms, not its square.
 
 Nothing here imports the simulator.
 """
@@ -36,22 +37,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from wormenv import broadphase as bp
 from wormenv._validate import check_int, check_positive, check_range
 from wormenv.geometry import segment_distance_sq_at
+from wormenv.periodic import open_box
 from wormenv.topology.curves import pack_curves
 from wormenv.topology.stats import default_radius
 
 _OK, _TOUCHING = 0, 1
-# a cell and the 13 of its 26 neighbours "after" it: each pair of cells is met once
-_STENCIL = np.array([(0, 0, 0)] + [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1)
-                                   for k in (-1, 0, 1)
-                                   if (i, j, k) > (0, 0, 0)], dtype=np.int64)
 _OMEGA = 0.5         # damped Jacobi: below 1, so that the zigzag mode decays too
-
-
-@njit(cache=True)
-def _cell_hash(cx, cy, cz, mask):
-    return ((cx * 73856093) ^ (cy * 19349663) ^ (cz * 83492791)) & mask
 
 
 @njit(cache=True)
@@ -97,13 +91,33 @@ def _closest_parameters(x, a, b):
 @njit(cache=True)
 def _segment_pairs(x, seg, worm, cutoff):
     """Pairs (p, q) of segments of different worms closer than ``cutoff`` (segment k starts at
-    vertex seg[k]), found in a hashed grid of cells of side cutoff + the longest segment keyed
-    by the segments' midpoints; each segment meets its own cell and the 13 on one side."""
+    vertex seg[k]; the segments of one worm are consecutive in ``seg``), in the order of the
+    contact sweeps.
+
+    The pairs come from the broadphase shared with the simulator and the contact test
+    (`wormenv.broadphase.close_pairs`, each segment a midpoint with its half length as reach)
+    and pass the closest-point test of `wormenv.geometry`. The Gauss-Seidel pushes depend on
+    their order (the 21-worm tangle's N_e moves by 0.2 under another order), so it is kept
+    fixed as the sweep of a grid of cells of side cutoff + the longest segment from the lowest
+    midpoint: by the first segment, then by the offset of the second one's cell (its own cell,
+    then the 13 neighbours after it in x, y, z order), then by the second segment; each pair
+    is oriented so that the second segment's cell is one of those.
+    """
     n = seg.shape[0]
     mid = np.empty((n, 3))
     half = np.empty(n)
     longest = 0.0
+    n_worms = 1
+    for k in range(1, n):
+        if worm[seg[k]] != worm[seg[k - 1]]:
+            n_worms += 1
+    groups = np.empty(n_worms + 1, dtype=np.int64)
+    groups[0] = 0
+    g = 0
     for k in range(n):
+        if k > 0 and worm[seg[k]] != worm[seg[k - 1]]:
+            g += 1
+            groups[g] = k
         v = seg[k]
         length_sq = 0.0
         for d in range(3):
@@ -111,6 +125,10 @@ def _segment_pairs(x, seg, worm, cutoff):
             length_sq += (x[v + 1, d] - x[v, d]) ** 2
         half[k] = 0.5 * math.sqrt(length_sq)
         longest = max(longest, 2.0 * half[k])
+    groups[n_worms] = n
+    # exclude = n: no pair within one worm (a worm may pass through itself)
+    rows = bp.close_pairs(mid, groups, cutoff, 0.0, np.int64(n), open_box(), half)
+    # the sweep's cells: only their offsets matter, for the order
     size = cutoff + longest
     lo = np.empty(3)
     for d in range(3):
@@ -119,50 +137,35 @@ def _segment_pairs(x, seg, worm, cutoff):
     for k in range(n):
         for d in range(3):
             cell[k, d] = np.int64(min((mid[k, d] - lo[d]) / size, 2.0 ** 40))
-    table = 1
-    while table < 2 * n:
-        table *= 2
-    mask = table - 1
-    start = np.zeros(table + 1, dtype=np.int64)
-    for k in range(n):
-        start[_cell_hash(cell[k, 0], cell[k, 1], cell[k, 2], mask) + 1] += 1
-    for b in range(table):
-        start[b + 1] += start[b]
-    fill = start[:-1].copy()
-    bucket = np.empty(n, dtype=np.int64)
-    for k in range(n):
-        hsh = _cell_hash(cell[k, 0], cell[k, 1], cell[k, 2], mask)
-        bucket[fill[hsh]] = k
-        fill[hsh] += 1
-    out_p = []
-    out_q = []
     cutoff_sq = cutoff * cutoff
-    for k in range(n):
-        for o in range(_STENCIL.shape[0]):
-            cx = cell[k, 0] + _STENCIL[o, 0]
-            cy = cell[k, 1] + _STENCIL[o, 1]
-            cz = cell[k, 2] + _STENCIL[o, 2]
-            hsh = _cell_hash(cx, cy, cz, mask)
-            for b in range(start[hsh], start[hsh + 1]):
-                m = bucket[b]
-                if (o == 0 and m <= k) or worm[seg[m]] == worm[seg[k]]:
-                    continue
-                if cell[m, 0] != cx or cell[m, 1] != cy or cell[m, 2] != cz:
-                    continue                    # another cell sharing the bucket
-                reach = cutoff + half[k] + half[m]
-                g = 0.0
-                for d in range(3):
-                    g += (mid[k, d] - mid[m, d]) ** 2
-                if g >= reach * reach:
-                    continue
-                if segment_distance_sq_at(x, seg[k], seg[m]) < cutoff_sq:
-                    out_p.append(seg[k])
-                    out_q.append(seg[m])
-    p = np.empty(len(out_p), dtype=np.int64)
-    q = np.empty(len(out_q), dtype=np.int64)
-    for k in range(len(out_p)):
-        p[k] = out_p[k]
-        q[k] = out_q[k]
+    first = np.empty(rows.shape[0], dtype=np.int64)
+    second = np.empty(rows.shape[0], dtype=np.int64)
+    key = np.empty(rows.shape[0], dtype=np.int64)
+    count = 0
+    for r in range(rows.shape[0]):
+        k = groups[rows[r, 0]] + rows[r, 1]
+        m = groups[rows[r, 2]] + rows[r, 3]
+        # the offset's place in a 3 x 3 x 3 block, 13 at its centre; 14 ... 26 come after
+        dx = cell[m, 0] - cell[k, 0]
+        dy = cell[m, 1] - cell[k, 1]
+        dz = cell[m, 2] - cell[k, 2]
+        if abs(dx) > 1 or abs(dy) > 1 or abs(dz) > 1:
+            continue                        # out of the sweep's reach (a rounding edge case)
+        place = (dx + 1) * 9 + (dy + 1) * 3 + (dz + 1)
+        if place < 13:
+            k, m = m, k
+            place = 26 - place
+        if segment_distance_sq_at(x, seg[k], seg[m]) < cutoff_sq:
+            first[count] = seg[k]
+            second[count] = seg[m]
+            key[count] = (k * 14 + place - 13) * n + m
+            count += 1
+    order = np.argsort(key[:count], kind="mergesort")
+    p = np.empty(count, dtype=np.int64)
+    q = np.empty(count, dtype=np.int64)
+    for c in range(count):
+        p[c] = first[order[c]]
+        q[c] = second[order[c]]
     return p, q
 
 
