@@ -11,10 +11,11 @@ The relaxation is damped and noise free. Each iteration
    the zero-rest-length spring energy sum |x_{i+1} - x_i|^2, whose minimum under the contact
    constraints is the shortest path with evenly spaced vertices: tension);
 2. pushes apart every pair of segments of different worms closer than the contact distance
-   d_c = 2 r, along the line between their closest points, the push shared by the four end
-   vertices in proportion to the closest-point parameters (position-based contact, a few
-   Gauss-Seidel sweeps; fixed vertices stay, and no vertex is pushed further than the overlap,
-   which next to a fixed end would otherwise swing the free vertex arbitrarily far);
+   d_c = 2 r, along the line between their closest points (`wormenv.geometry`'s, the
+   simulator's: parallel segments take the middle of their overlap), the push shared by the
+   four end vertices in proportion to the closest-point parameters (position-based contact, a
+   few Gauss-Seidel sweeps; fixed vertices stay, and no vertex is pushed further than the
+   overlap, which next to a fixed end would otherwise swing the free vertex arbitrarily far);
 3. limits every vertex's move to ``step`` d_c and to 0.4 times the distance of every segment
    pair of different worms it belongs to. Two straight segments whose end points all move by
    less than half their distance cannot meet while they move, so no worm ever passes through
@@ -39,53 +40,13 @@ from numba import njit
 
 from wormenv import broadphase as bp
 from wormenv._validate import check_int, check_positive, check_range
-from wormenv.geometry import segment_distance_sq_at
+from wormenv.geometry import closest_parameters, segment_distance_sq_at
 from wormenv.periodic import open_box
 from wormenv.topology.curves import pack_curves
 from wormenv.topology.stats import default_radius
 
 _OK, _TOUCHING = 0, 1
 _OMEGA = 0.5         # damped Jacobi: below 1, so that the zigzag mode decays too
-
-
-@njit(cache=True)
-def _closest_parameters(x, a, b):
-    """Closest-point parameters (s, t) of segments x[a]-x[a+1] and x[b]-x[b+1].
-
-    The same clamped minimisation as ``contact._segment_distance_sq``, which returns only the
-    distance; the contact push needs the points themselves.
-    """
-    d1x = x[a + 1, 0] - x[a, 0]
-    d1y = x[a + 1, 1] - x[a, 1]
-    d1z = x[a + 1, 2] - x[a, 2]
-    d2x = x[b + 1, 0] - x[b, 0]
-    d2y = x[b + 1, 1] - x[b, 1]
-    d2z = x[b + 1, 2] - x[b, 2]
-    rx = x[a, 0] - x[b, 0]
-    ry = x[a, 1] - x[b, 1]
-    rz = x[a, 2] - x[b, 2]
-    aa = d1x * d1x + d1y * d1y + d1z * d1z
-    ee = d2x * d2x + d2y * d2y + d2z * d2z
-    f = d2x * rx + d2y * ry + d2z * rz
-    c = d1x * rx + d1y * ry + d1z * rz
-    bb = d1x * d2x + d1y * d2y + d1z * d2z
-    tiny = 1e-300
-    if aa <= tiny and ee <= tiny:
-        return 0.0, 0.0
-    if aa <= tiny:
-        return 0.0, min(max(f / ee, 0.0), 1.0)
-    if ee <= tiny:
-        return min(max(-c / aa, 0.0), 1.0), 0.0
-    denom = aa * ee - bb * bb
-    s = min(max((bb * f - c * ee) / denom, 0.0), 1.0) if denom > 1e-14 * aa * ee else 0.0
-    t = (bb * s + f) / ee
-    if t < 0.0:
-        t = 0.0
-        s = min(max(-c / aa, 0.0), 1.0)
-    elif t > 1.0:
-        t = 1.0
-        s = min(max((bb - c) / aa, 0.0), 1.0)
-    return s, t
 
 
 @njit(cache=True)
@@ -174,7 +135,9 @@ def _push_apart(y, a, b, movable, contact, gap, weight, verts):
     """Move segments a and b of different worms (in y) apart to the contact distance, along
     the line between their closest points, each end vertex in proportion to its closest-point
     weight (position-based contact; fixed vertices stay)."""
-    s, t = _closest_parameters(y, a, b)
+    s, t = closest_parameters(y[a, 0] - y[b, 0], y[a, 1] - y[b, 1], y[a, 2] - y[b, 2],
+                              y[a + 1, 0] - y[a, 0], y[a + 1, 1] - y[a, 1], y[a + 1, 2] - y[a, 2],
+                              y[b + 1, 0] - y[b, 0], y[b + 1, 1] - y[b, 1], y[b + 1, 2] - y[b, 2])
     dist_sq = 0.0
     for d in range(3):
         gap[d] = (y[a, d] + s * (y[a + 1, d] - y[a, d])) - (y[b, d] + t * (y[b + 1, d] - y[b, d]))
