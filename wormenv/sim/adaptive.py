@@ -40,8 +40,8 @@ import math
 from numba import njit
 
 from wormenv.geometry import closest_parameters
+from wormenv.periodic import wrap
 from wormenv.sim.contact import _arc_gap, _chord_ends
-from wormenv.sim.periodic import wrap
 
 # A vertex moving further than this fraction of the worm radius in one step is a failed step:
 # at the paper's speeds a head moves about 0.08 h per step.
