@@ -47,7 +47,7 @@ def main(argv=None):
             per_vertex[fid, ic] = pv_cpu
             print(f"{fid:9s} {ic:10s} {nv:8d} {pv_wall:15.3f} {pv_cpu:7.3f} "
                   f"{wall / args.steps * 1e6:8.0f} {64_000 * wall / args.steps:8.1f}s "
-                  f"{sim.solver.last_iterations:8d}", flush=True)
+                  f"{sim.last_iterations:8d}", flush=True)
         if (fid, "8_worms") in per_vertex and (fid, "100_worms") in per_vertex:
             print(f"{fid:9s} cost per vertex-step, 100 worms / 8 worms (cpu): "
                   f"{per_vertex[fid, '100_worms'] / per_vertex[fid, '8_worms']:.2f}")

@@ -128,6 +128,8 @@ ROWS = [
                                                             progress=False).arcs,
         np.stack([TREFOIL[None], TREFOIL[None] + 0.5]), "trajectory",
         skip=("wrong shape",)),              # (frames, n, 3) is one worm's trajectory
+    Row("pass_through_events", topology.pass_through_events,
+        np.stack([SCENE, SCENE + 0.25]), "frames"),
     # mean field
     Row("contact_winding path", lambda v: meanfield.contact_winding(v), CIRCLE, "path"),
     Row("contact_winding contact", lambda v: meanfield.contact_winding(CIRCLE, contact=v),

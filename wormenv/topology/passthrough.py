@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wormenv._validate import check_positive, check_range
+from wormenv._validate import as_real_array, check_positive, check_range
 from wormenv.topology.contact import pair_distances
 from wormenv.topology.curves import pack_curves
 from wormenv.topology.linking import _link_pairs, linking_matrix
@@ -36,11 +36,10 @@ def pass_through_events(frames, jump: float = PASS_THROUGH_JUMP,
     jump = check_range("jump", jump, 0.0, 1.0, lo_open=True, hi_open=True)
     if within is not None:
         within = check_positive("within", within)
-    x = np.asarray(frames, dtype=np.float64)
-    if x.ndim != 4 or x.shape[-1] != 3 or x.shape[0] < 1:
+    x = as_real_array("frames", frames, shape=(None, None, None, 3),
+                      what="(T, N, n, 3) positions")
+    if x.shape[0] < 1:
         raise ValueError(f"frames must have shape (T, N, n, 3) with T >= 1, got {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("frames must be finite (no NaN or inf)")
     n = x.shape[1]
     if within is None:
         return _all_pairs(x, jump)
