@@ -6,6 +6,12 @@ the mean height at the end, and T_c / T_f at r = 1.25 h at alpha t = 31, 63, 94,
 mean and spread over seeds, next to the same numbers for the authors' stored run.
 
     python -m benchmarks.validate_reference --seeds 0 1 2 3 4 --fidelity paper fast
+    python -m benchmarks.validate_reference --seeds 0 1 2 3 --fidelity paper \
+        --fidelity-changes '{"twist": true}' --walls projection
+
+``--fidelity-changes`` (a JSON object) changes fields of every fidelity named (`Fidelity.replace`),
+``--walls`` picks the dish's walls; each run also reports how many of its steps needed the retry
+in substeps (`Simulator.substepped`).
 """
 from __future__ import annotations
 
@@ -14,9 +20,11 @@ import time
 
 import numpy as np
 
+from wormenv._validate import parse_json_object
 from wormenv.errors import SimulationUnstable
 from wormenv.params import preset
-from wormenv.sim import Simulator
+from wormenv.sim import Scene, Simulator
+from wormenv.sim.fidelity import as_fidelity
 from wormenv.sim.initial import reference_dir
 
 STEPS, FRAME_STEPS = 40_000, 200
@@ -48,7 +56,15 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--fidelity", nargs="+", default=["paper", "fast"])
     ap.add_argument("--steps", type=int, default=STEPS)
+    ap.add_argument("--fidelity-changes", default="{}",
+                    help="JSON object of Fidelity fields changed in every fidelity run")
+    ap.add_argument("--walls", choices=["soft", "projection", "fidelity"], default="fidelity",
+                    help="the dish's walls (default: the fidelity's choice)")
     args = ap.parse_args(argv)
+    changes = parse_json_object("--fidelity-changes", args.fidelity_changes)
+    scene = Scene("dish") if args.walls == "fidelity" else Scene("dish", walls=args.walls)
+    if changes or args.walls != "fidelity":
+        print(f"fidelity changes {changes}, walls {args.walls}")
     params = preset("paper-slow")
     header = (f"{'run':18s} {'v mm/s':>6s} {'strain%':>6s} {'r-R mm':>6s} {'z_end':>6s}  "
               f"T_c at alpha t = 31 63 94 126, T_f likewise")
@@ -61,21 +77,25 @@ def main(argv=None):
                                                 params.worm.edge_length)))
     for fid in args.fidelity:
         results = []
+        substepped = 0
+        fidelity = as_fidelity(fid).replace(**changes)
         for seed in args.seeds:
             sim = Simulator.from_preset("paper-slow", ic="8_worms", gamma=2.0, seed=seed,
-                                        fidelity=fid)
+                                        fidelity=fidelity, scene=scene)
             t0 = time.perf_counter()
             try:
                 # 75 ms frames whatever the fidelity's dt
                 traj = sim.run(args.steps * params.dt, record_every=FRAME_STEPS * params.dt)
             except SimulationUnstable as exc:
-                print(f"{fid} seed {seed}: unstable: {exc}")
+                print(f"{fid} seed {seed}: unstable: {exc} ({sim.substepped} substepped steps)")
                 continue
+            substepped += sim.substepped
             wall = time.perf_counter() - t0
             m = measure(traj.positions, traj.times[1] - traj.times[0], sim.scene.dish_radius,
                         sim.rest_length)
             results.append(m)
-            print(row(f"{fid} seed {seed}", m, f"{wall:5.1f} s"), flush=True)
+            print(row(f"{fid} seed {seed}", m, f"{wall:5.1f} s, {sim.substepped} substepped"),
+                  flush=True)
         if results:
             tc_end = np.array([m["T_c"][-1] for m in results])
             speeds = np.array([m["speed"] for m in results])
@@ -84,7 +104,8 @@ def main(argv=None):
                   f" mm/s, strain {100 * strains.mean():.2f} %, T_c(alpha t = 126) mean "
                   f"{tc_end.mean():.2f}, sd {tc_end.std(ddof=1) if len(tc_end) > 1 else 0:.2f}, "
                   f"range [{tc_end.min():.2f}, {tc_end.max():.2f}], above 2 in "
-                  f"{int((tc_end > 2).sum())} of {len(tc_end)}", flush=True)
+                  f"{int((tc_end > 2).sum())} of {len(tc_end)}; {substepped} of "
+                  f"{len(results) * args.steps} steps substepped", flush=True)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import pytest
 from tests.sim.test_elastic import fd_gradient, random_worms
 from wormenv.broadphase import link_pairs, vertex_pairs
 from wormenv.params import WormParams
-from wormenv.sim.contact import (closest_parameters, contact_energy_density,
+from wormenv.sim.contact import (END_WHOLE, closest_parameters, contact_energy_density,
                                  contact_force_magnitude, paper_link_contact,
                                  segment_link_contact, vertex_contact)
 
@@ -125,11 +125,12 @@ def test_paper_model_matches_its_definition():
         expected_f[wb, j + 1] -= f / 2
     assert energy == pytest.approx(expected_e, rel=1e-12)
     np.testing.assert_allclose(forces, expected_f, rtol=1e-12, atol=1e-9)
-    # the authors' end rule: a vertex gets the mean of its links' forces, so each worm's end
-    # vertices (one link each) get twice their half; interior vertices and the energy unchanged
+    # the whole end rule: each worm's end vertices (one link each) get twice their half;
+    # interior vertices and the energy unchanged (the authors' rule, concatenated, is checked
+    # against their assembly in test_authors_model.py)
     whole = np.zeros_like(x)
-    assert paper_link_contact(x, pairs, K, h_eff, P0, whole, True) == pytest.approx(energy,
-                                                                                     rel=1e-12)
+    assert paper_link_contact(x, pairs, K, h_eff, P0, whole, END_WHOLE) == pytest.approx(
+        energy, rel=1e-12)
     ends = np.zeros(x.shape[1], dtype=bool)
     ends[[0, -1]] = True
     np.testing.assert_allclose(whole[:, ends], 2 * expected_f[:, ends], rtol=1e-12, atol=1e-9)

@@ -42,6 +42,9 @@ from wormenv.periodic import open_box, wrap
 
 # Pieces of worm closer than this (mm) have no defined direction between them.
 _TINY = 1e-300
+# End rules of `paper_link_contact` (``Fidelity.end_force``).
+END_SPLIT, END_WHOLE, END_CONCATENATED = 0, 1, 2
+END_RULES = {"split": END_SPLIT, "whole": END_WHOLE, "concatenated": END_CONCATENATED}
 
 
 @njit(cache=True)
@@ -63,10 +66,11 @@ def contact_force_magnitude(p, K, p0):
 
 
 @njit(cache=True)
-def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box, whole_end_force):
+def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box, end_rule):
     """The body of :func:`paper_link_contact`; ``box`` as in ``wormenv.periodic``."""
     two_h = 2.0 * h_eff
     last = x.shape[1] - 1
+    last_worm = x.shape[0] - 1
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
@@ -99,28 +103,42 @@ def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box, whole_end_force):
         forces[wb, j + 1, 0] -= f0
         forces[wb, j + 1, 1] -= f1
         forces[wb, j + 1, 2] -= f2
-        if whole_end_force:
-            # a vertex's force is the mean of its links' forces: an end vertex has one link
-            for w, k, sgn in ((wa, i, 1.0), (wa, i + 1, 1.0), (wb, j, -1.0), (wb, j + 1, -1.0)):
-                if k == 0 or k == last:
-                    forces[w, k, 0] += sgn * f0
-                    forces[w, k, 1] += sgn * f1
-                    forces[w, k, 2] += sgn * f2
+        if end_rule != END_SPLIT:
+            # a vertex's force is the mean of its links' forces: an end vertex with one link
+            # gets the other half too (END_WHOLE: every worm end; END_CONCATENATED: only the
+            # first and last vertex of all worms joined end to end, see paper_link_contact)
+            for ww, k, sgn in ((wa, i, 1.0), (wa, i + 1, 1.0), (wb, j, -1.0), (wb, j + 1, -1.0)):
+                if end_rule == END_WHOLE:
+                    lone = k == 0 or k == last
+                else:
+                    lone = (ww == 0 and k == 0) or (ww == last_worm and k == last)
+                if lone:
+                    forces[ww, k, 0] += sgn * f0
+                    forces[ww, k, 1] += sgn * f1
+                    forces[ww, k, 2] += sgn * f2
     return energy
 
 
 @njit(cache=True)
-def paper_link_contact(x, pairs, K, h_eff, p0, forces, whole_end_force=False, box=None):
+def paper_link_contact(x, pairs, K, h_eff, p0, forces, end_rule=0, box=None):
     """Link-link contact as the authors coded it (sec. 2.2.1; the reference README).
 
     Energy 2 h_eff |e_i . e_j| V(p) per pair with p from the midpoint distance; force
-    |e_i . e_j| dV/dp along the midpoint line, half on each end vertex of either link.
-    ``whole_end_force``: as in the authors' code, a vertex gets the mean of the forces of the
-    links it belongs to, so a worm's end vertex, which has only one link, gets the whole force
-    of its end link (the other half is added; the pair's forces then no longer cancel).
+    |e_i . e_j| dV/dp along the midpoint line, shared by the end vertices of either link.
+    The authors give a vertex the mean of the forces of the links it belongs to, which is half
+    a link's force on each of its two vertices except where a vertex has only one link.
+    ``end_rule`` says which vertices those are (the pair's forces then no longer cancel):
+
+    - ``END_SPLIT`` (0): none, every vertex gets half of each link's force;
+    - ``END_WHOLE`` (1): the two end vertices of every worm get the whole force of their end
+      link;
+    - ``END_CONCATENATED`` (2): as the authors' code runs, on one array of all worms joined end
+      to end, in which the link joining worm w's head to worm w + 1's tail never touches
+      anything: only the very first vertex (worm 0's tail) and the very last (worm N - 1's
+      head) get the whole force; every other worm end gets half, as with ``END_SPLIT``.
     """
     return _paper_link_contact(x, pairs, K, h_eff, p0, forces,
-                               open_box() if box is None else box, whole_end_force)
+                               open_box() if box is None else box, end_rule)
 
 
 @njit(cache=True)

@@ -8,8 +8,9 @@ careful:
 - ``fast``: the authors' model with friction lagged by one step (one block-tridiagonal solve
   per step, no iteration) and uniform instead of Gaussian force-noise impulses; for RL.
 - ``paper``: the authors' model and scheme: link-link contact as they coded it (midpoint
-  distance, weight |e_i . e_j|, an end vertex taking the whole force of its end link), their
-  turning-angle bending energy, friction implicit in the new velocity, solved by conjugate
+  distance, weight |e_i . e_j|, their end rule ``concatenated``: each worm end takes half of
+  its end link's force, only the first and last vertex of all worms joined end to end the
+  whole of it), their turning-angle bending energy, friction implicit in the new velocity, solved by conjugate
   gradients to a tolerance. Left out: dynamic twist (on in their code; ``twist=True``) and
   their projection walls (``Scene(walls="projection")``).
 - ``accurate``: closest-point (``segment``) contact that does not let worms pass through each
@@ -23,7 +24,7 @@ from wormenv._validate import check_int, check_range
 
 CONTACT_MODELS = ("paper", "segment", "none")
 BENDING_MODELS = ("curvature", "turning-angle")
-END_FORCES = ("split", "whole")
+END_FORCES = ("split", "whole", "concatenated")
 INTEGRATORS = ("implicit-cg", "implicit-lagged", "implicit-sweeps")
 NOISE_DISTRIBUTIONS = ("gaussian", "uniform")
 
@@ -60,9 +61,15 @@ class Fidelity:
     O(phi^2) and O(strain); the first stiffens without bound towards a fold-back, the second
     stays finite there and softens as the worm stretches.
 
-    ``end_force`` (``paper`` contact only): ``split`` gives each end vertex of a link half of its
-    contact force; ``whole`` is the authors' rule, a vertex gets the mean of its links' forces,
-    so a worm's end vertex gets the whole force of its end link.
+    ``end_force`` (``paper`` contact only): a vertex gets the mean of the contact forces of its
+    links, half of each (`contact.paper_link_contact`); the rules differ at vertices with one
+    link. ``split``: none is special, each worm end gets half of its end link's force.
+    ``whole``: every worm end gets the whole force of its end link. ``concatenated``: the
+    authors' code, which computes contact on one array of all worms joined end to end; a
+    joining link never touches anything, so every worm end but two gets half (as ``split``)
+    and only worm 0's tail and worm N - 1's head, the ends of the array, get the whole force.
+    ``tests/sim/test_contact.py`` checks this against an independent assembly on the joined
+    array.
     """
 
     twist: bool = False
@@ -121,7 +128,7 @@ class Fidelity:
 
 FIDELITY_PRESETS = {
     "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
-    "paper": Fidelity(bending="turning-angle", end_force="whole", name="paper"),
+    "paper": Fidelity(bending="turning-angle", end_force="concatenated", name="paper"),
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
                          twist=True, name="accurate"),
 }

@@ -35,7 +35,7 @@ def contact_forces(x, forces, energies, C, link_pairs, vertex_pairs):
     """Link-link and vertex contact at ``x`` (energies into slots 2 and 3)."""
     if C.link_model == 1:
         energies[2] = ct.paper_link_contact(x, link_pairs, C.contact, C.h_link, C.stiffening,
-                                            forces, C.whole_end_force, C.box)
+                                            forces, C.end_rule, C.box)
     elif C.link_model == 2:
         energies[2] = ct.segment_link_contact(x, link_pairs, C.contact, C.h_link, C.stiffening,
                                               forces, 0.0, C.box)

@@ -41,6 +41,7 @@ from typing import NamedTuple
 import numpy as np
 
 from wormenv.sim import integrator as it
+from wormenv.sim.contact import END_RULES, END_SPLIT
 from wormenv.sim.drive import drive_constants
 
 CHECKPOINT_VERSION = 2
@@ -73,7 +74,7 @@ class Consts(NamedTuple):
     h_vertex: float            # h_eff of vertex contact, mm
     radius: float              # h, mm
     link_model: int            # LINK_MODELS
-    whole_end_force: bool      # the authors' end rule (paper contact)
+    end_rule: int              # contact.END_RULES (paper contact; split otherwise)
     vertex_on: bool
     skin: float                # Verlet skin, mm
     link_exclude: int          # links of one worm within this index distance are never paired
@@ -265,7 +266,7 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
         contact=float(worm.contact_stiffness), stiffening=float(worm.contact_stiffening),
         h_link=float(h_link), h_vertex=float(worm.vertex_contact_radius),
         radius=float(worm.radius), link_model=LINK_MODELS[link_model],
-        whole_end_force=bool(f.end_force == "whole" and link_model == "paper"),
+        end_rule=END_RULES[f.end_force] if link_model == "paper" else END_SPLIT,
         vertex_on=bool(vc), skin=float(skin_fraction * worm.radius), link_exclude=link_exclude,
         wall_mode=wall_mode, floor_on=bool(scene.has_floor),
         dish_radius=float(scene.dish_radius) if scene.dish_radius is not None else 0.0,

@@ -1,0 +1,118 @@
+"""The `paper` fidelity against the authors' rules, each re-implemented here independently.
+
+The authors' simulator (reference README) computes contact on one array that holds all worms
+joined end to end. The functions below follow the rules as stated there and in sec. 2.2.1,
+written with numpy over all pairs (fine for a handful of small worms), not from their code;
+the production kernels are called through `wormenv.sim.forces` with the `Consts` a
+`Fidelity` makes, as a step calls them.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.sim.test_elastic import random_worms
+from wormenv.params import Params, WormParams
+from wormenv.sim import forces as fc
+from wormenv.sim import neighbours as nb
+from wormenv.sim import state as st
+from wormenv.sim.boundaries import Scene
+from wormenv.sim.fidelity import FIDELITY_PRESETS, Fidelity
+
+P = WormParams()
+K, P0 = P.contact_stiffness, P.contact_stiffening
+
+
+def consts_for(fidelity: Fidelity, x: np.ndarray, params: Params | None = None) -> st.Consts:
+    params = Params() if params is None else params
+    return st.make_consts(params, fidelity, Scene(kind="free"), x.shape[0], x.shape[1],
+                          max_step_fraction=0.3, wall_stiffness_factor=2.0, skin_fraction=1.0)
+
+
+def production_contact(fidelity: Fidelity, x: np.ndarray) -> np.ndarray:
+    """Contact forces as a step computes them: the pair lists of `neighbours.rebuild`, then
+    `forces.contact_forces` with the fidelity's constants."""
+    C = consts_for(fidelity, x)
+    link, vertex = nb.rebuild(x, C)
+    forces = np.zeros_like(x)
+    fc.contact_forces(x, forces, np.zeros(len(st.ENERGY_TERMS)), C, link, vertex)
+    return forces
+
+
+def joined_link_contact(x: np.ndarray, h_eff: float) -> np.ndarray:
+    """Link-link contact assembled on all worms joined end to end (the authors' scheme).
+
+    One array of N n vertices; its N n - 1 links include the N - 1 that join worm w's head to
+    worm w + 1's tail, which are never in contact. Links next to each other along the array are
+    skipped. A contacting pair pushes each link with K (p + p0 (p^3 + p^5 + p^7)) |e_a . e_b|
+    along the line between the midpoints (p from the midpoint distance), and a vertex gets the
+    mean of the forces of the links it belongs to: half of each, the whole at the array's two
+    ends, which have one link only.
+    """
+    n_worms, n, _ = x.shape
+    chain = x.reshape(n_worms * n, 3)
+    edges = chain[1:] - chain[:-1]
+    mids = 0.5 * (chain[1:] + chain[:-1])
+    joining = np.zeros(len(edges), dtype=bool)
+    joining[n - 1::n] = True
+    link_force = np.zeros_like(edges)
+    for a in range(len(edges)):
+        for b in range(len(edges)):
+            if abs(a - b) <= 1 or joining[a] or joining[b]:
+                continue
+            r = mids[a] - mids[b]
+            d = np.linalg.norm(r)
+            p = 1.0 - d / (2.0 * h_eff)
+            if p <= 0.0:
+                continue
+            link_force[a] += K * (p + P0 * (p ** 3 + p ** 5 + p ** 7)) * abs(edges[a] @ edges[b]) * r / d
+    vertex_force = np.empty_like(chain)
+    vertex_force[0] = link_force[0]
+    vertex_force[-1] = link_force[-1]
+    vertex_force[1:-1] = 0.5 * (link_force[1:] + link_force[:-1])
+    return vertex_force.reshape(x.shape)
+
+
+@pytest.fixture(scope="module")
+def pile():
+    """Four worms of ten vertices crowded so that links overlap, every worm end in contact."""
+    for seed in range(50):
+        rng = np.random.default_rng(seed)
+        x = random_worms(rng, n_worms=4, n_vertices=10, l0=P.edge_length, bend=0.9,
+                         stretch=0.1, spacing=1.2)
+        f = joined_link_contact(x, P.link_contact_radius)
+        if np.all(np.abs(f[:, [0, -1]]).max(axis=-1) > 1e-3 * np.abs(f).max()):
+            return x, f
+    raise AssertionError("no seed put every worm end in contact")
+
+
+def test_end_force_of_the_joined_array_is_the_concatenated_rule(pile):
+    """The authors' assembly equals ``end_force="concatenated"`` exactly (to round-off); it
+    equals ``split`` everywhere but the array's first and last vertex, and ``whole`` nowhere at
+    the interior worm ends."""
+    x, joined = pile
+    base = FIDELITY_PRESETS["paper"].replace(vertex_contact=False)
+    scale = np.abs(joined).max()
+    got = {rule: production_contact(base.replace(end_force=rule), x)
+           for rule in ("concatenated", "split", "whole")}
+    np.testing.assert_allclose(got["concatenated"], joined, rtol=1e-10, atol=1e-12 * scale)
+    # split: off only at worm 0's tail and worm N-1's head, by the other half
+    off = np.abs(got["split"] - joined).max(axis=-1) > 1e-9 * scale
+    expected = np.zeros(x.shape[:2], dtype=bool)
+    expected[0, 0] = expected[-1, -1] = True
+    np.testing.assert_array_equal(off, expected)
+    np.testing.assert_allclose(got["split"][0, 0], 0.5 * joined[0, 0], rtol=1e-10)
+    np.testing.assert_allclose(got["split"][-1, -1], 0.5 * joined[-1, -1], rtol=1e-10)
+    # whole: twice the joined array's force at every interior worm end
+    off = np.abs(got["whole"] - joined).max(axis=-1) > 1e-9 * scale
+    expected = np.zeros(x.shape[:2], dtype=bool)
+    expected[:, [0, -1]] = True
+    expected[0, 0] = expected[-1, -1] = False
+    np.testing.assert_array_equal(off, expected)
+    np.testing.assert_allclose(got["whole"][1:, 0], 2.0 * joined[1:, 0], rtol=1e-10)
+
+
+def test_paper_preset_uses_the_authors_end_rule():
+    assert FIDELITY_PRESETS["paper"].end_force == "concatenated"
+    with pytest.raises(ValueError, match="end_force"):
+        Fidelity(end_force="joined")
