@@ -116,3 +116,46 @@ def test_paper_preset_uses_the_authors_end_rule():
     assert FIDELITY_PRESETS["paper"].end_force == "concatenated"
     with pytest.raises(ValueError, match="end_force"):
         Fidelity(end_force="joined")
+
+
+def authors_vertex_contact(x: np.ndarray, h_eff: float) -> np.ndarray:
+    """Vertex-vertex contact with the authors' weight |c_a . c_b|, each worm's chords c its own
+    (mean of the two edges, the one edge at a worm end); neighbours along a worm skipped; the
+    force K (p + p0 (p^3 + p^5 + p^7)) w on each vertex along the line between them."""
+    n_worms, n, _ = x.shape
+    e = np.diff(x, axis=1)
+    chord = np.concatenate([e[:, :1], 0.5 * (e[:, 1:] + e[:, :-1]), e[:, -1:]], axis=1)
+    out = np.zeros_like(x)
+    for wa in range(n_worms):
+        for a in range(n):
+            for wb in range(n_worms):
+                for b in range(n):
+                    if wa == wb and abs(a - b) <= 1:
+                        continue
+                    r = x[wa, a] - x[wb, b]
+                    d = np.linalg.norm(r)
+                    p = 1.0 - d / (2.0 * h_eff)
+                    if p <= 0.0:
+                        continue
+                    w = abs(chord[wa, a] @ chord[wb, b])
+                    out[wa, a] += K * (p + P0 * (p ** 3 + p ** 5 + p ** 7)) * w * r / d
+    return out
+
+
+def test_vertex_contact_weight_of_the_paper_preset_is_the_authors():
+    """``vertex_weight="dot"`` (the `paper` preset) is the authors' |c_a . c_b| exactly;
+    ``product`` is |c_a| |c_b| and repels more wherever the chords are not parallel."""
+    rng = np.random.default_rng(3)
+    x = random_worms(rng, n_worms=4, n_vertices=10, l0=P.edge_length, bend=0.9, stretch=0.1,
+                     spacing=0.8)
+    expected = authors_vertex_contact(x, P.vertex_contact_radius)
+    assert np.count_nonzero(np.abs(expected).max(axis=-1)) >= 6     # several vertices in contact
+    vertex_only = FIDELITY_PRESETS["paper"].replace(contact_model="none", vertex_contact=True)
+    assert vertex_only.vertex_weight == "dot"
+    got = production_contact(vertex_only, x)
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12 * scale)
+    other = production_contact(vertex_only.replace(vertex_weight="product"), x)
+    assert np.abs(other - expected).max() > 1e-3 * scale
+    with pytest.raises(ValueError, match="vertex_weight"):
+        Fidelity(vertex_weight="cosine")

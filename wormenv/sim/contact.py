@@ -24,8 +24,9 @@ Three models:
   x), so it is the exact gradient of the energy and repels at any angle.
 * :func:`vertex_contact`: d is the vertex distance, w = l0^2 or |c_a| |c_b| with c the vertex's
   chord (the mean of its two edges, the one edge at a worm end); exact gradient as well. The
-  authors weight by |c_a . c_b|; an angle-free weight keeps the energy exact and the repulsion
-  independent of how the worms cross.
+  authors weight by |c_a . c_b| (``dot_weight``, the ``paper`` fidelity's
+  ``vertex_weight="dot"``), force at fixed w; an angle-free weight keeps the energy exact and
+  the repulsion independent of how the worms cross.
 
 h_eff is 1.25 h for links and 0.75 h for vertices (``WormParams.link_contact_radius``,
 ``vertex_contact_radius``).
@@ -296,7 +297,7 @@ def _chord_ends(k, n_vertices):
 
 
 @njit(cache=True)
-def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
+def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length, dot_weight):
     """The body of :func:`vertex_contact`; ``box`` as in ``wormenv.periodic``."""
     n_vertices = x.shape[1]
     two_h = 2.0 * h_eff
@@ -331,9 +332,22 @@ def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
         cb0 = x[wb, hi_b, 0] - x[wb, lo_b, 0]
         cb1 = x[wb, hi_b, 1] - x[wb, lo_b, 1]
         cb2 = x[wb, hi_b, 2] - x[wb, lo_b, 2]
+        v = contact_energy_density(p, K, p0)
+        if dot_weight:
+            # the authors' weight |c_a . c_b|, held fixed in the force (as paper link contact)
+            w = fac_a * fac_b * abs(ca0 * cb0 + ca1 * cb1 + ca2 * cb2)
+            energy += two_h * w * v
+            if d > _TINY:
+                scale = w * contact_force_magnitude(p, K, p0) / d
+                forces[wa, a, 0] += scale * r0
+                forces[wa, a, 1] += scale * r1
+                forces[wa, a, 2] += scale * r2
+                forces[wb, b, 0] -= scale * r0
+                forces[wb, b, 1] -= scale * r1
+                forces[wb, b, 2] -= scale * r2
+            continue
         la = fac_a * math.sqrt(ca0 * ca0 + ca1 * ca1 + ca2 * ca2)
         lb = fac_b * math.sqrt(cb0 * cb0 + cb1 * cb1 + cb2 * cb2)
-        v = contact_energy_density(p, K, p0)
         energy += two_h * la * lb * v
         if d > _TINY:
             scale = la * lb * contact_force_magnitude(p, K, p0) / d
@@ -355,16 +369,18 @@ def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
 
 
 @njit(cache=True)
-def vertex_contact(x, pairs, K, h_eff, p0, forces, rest_length=0.0, box=None):
+def vertex_contact(x, pairs, K, h_eff, p0, forces, rest_length=0.0, box=None, dot_weight=False):
     """Vertex-vertex contact (sec. 2.2.1; h_eff = 0.75 h in the fast runs).
 
     Energy E = 2 h_eff w V(p) per pair, p = 1 - |x_a - x_b| / (2 h_eff), with w = l0^2 when
-    ``rest_length`` l0 is given (recommended), else w = |c_a| |c_b| from the chord c of each
-    vertex (mean of its edges; the end edge at a worm end); forces are -grad E (for the chord
-    weight, including its pull on the neighbouring vertices; see :func:`segment_link_contact`).
+    ``rest_length`` l0 is given, else from the chord c of each vertex (mean of its edges; the
+    end edge at a worm end): w = |c_a| |c_b| by default, forces -grad E (including the
+    weight's pull on the neighbouring vertices; see :func:`segment_link_contact`); with
+    ``dot_weight`` the authors' w = |c_a . c_b|, force w dV/dp along x_a - x_b at fixed w (as
+    :func:`paper_link_contact`: vertices of worms crossing at right angles barely repel).
     """
     return _vertex_contact(x, pairs, K, h_eff, p0, forces, open_box() if box is None else box,
-                           np.float64(rest_length))
+                           np.float64(rest_length), dot_weight)
 
 
 @njit(cache=True)

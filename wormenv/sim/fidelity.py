@@ -27,6 +27,7 @@ BENDING_MODELS = ("curvature", "turning-angle")
 END_FORCES = ("split", "whole", "concatenated")
 INTEGRATORS = ("implicit-cg", "implicit-lagged", "implicit-sweeps")
 NOISE_DISTRIBUTIONS = ("gaussian", "uniform")
+VERTEX_WEIGHTS = ("product", "dot")
 
 
 @dataclass(frozen=True)
@@ -68,8 +69,16 @@ class Fidelity:
     authors' code, which computes contact on one array of all worms joined end to end; a
     joining link never touches anything, so every worm end but two gets half (as ``split``)
     and only worm 0's tail and worm N - 1's head, the ends of the array, get the whole force.
-    ``tests/sim/test_contact.py`` checks this against an independent assembly on the joined
-    array.
+    ``tests/sim/test_authors_model.py`` checks this against an independent assembly on the
+    joined array.
+
+    ``vertex_weight`` (vertex-vertex contact, paper-fast): the weight of a pair of vertices
+    from their chords c (mean of the two edges, the one edge at a worm end): ``product``
+    |c_a| |c_b|, an exact energy gradient that repels at any crossing angle; ``dot`` the
+    authors' |c_a . c_b| with the force at fixed weight, which barely repels vertices of worms
+    crossing at right angles. (On their joined array a worm's end vertex other than the array's
+    two ends averages its end edge with the joining link into its chord, and the head of worm w
+    never meets the tail of worm w + 1; both are artefacts of the layout, not reproduced.)
     """
 
     twist: bool = False
@@ -87,6 +96,7 @@ class Fidelity:
     substeps: int = 8
     bending: str = "curvature"
     end_force: str = "split"
+    vertex_weight: str = "product"
     name: str = "custom"
 
     def __post_init__(self):
@@ -105,6 +115,9 @@ class Fidelity:
             raise ValueError(f"bending must be one of {BENDING_MODELS}, got {self.bending!r}")
         if self.end_force not in END_FORCES:
             raise ValueError(f"end_force must be one of {END_FORCES}, got {self.end_force!r}")
+        if self.vertex_weight not in VERTEX_WEIGHTS:
+            raise ValueError(f"vertex_weight must be one of {VERTEX_WEIGHTS}, "
+                             f"got {self.vertex_weight!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.n_edges is not None:
@@ -128,7 +141,8 @@ class Fidelity:
 
 FIDELITY_PRESETS = {
     "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
-    "paper": Fidelity(bending="turning-angle", end_force="concatenated", name="paper"),
+    "paper": Fidelity(bending="turning-angle", end_force="concatenated", vertex_weight="dot",
+                      name="paper"),
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
                          twist=True, name="accurate"),
 }

@@ -41,7 +41,7 @@ def contact_forces(x, forces, energies, C, link_pairs, vertex_pairs):
                                               forces, 0.0, C.box)
     if C.vertex_on:
         energies[3] = ct.vertex_contact(x, vertex_pairs, C.contact, C.h_vertex, C.stiffening,
-                                        forces, 0.0, C.box)
+                                        forces, 0.0, C.box, C.vertex_dot_weight)
 
 
 @njit(cache=True)

@@ -76,6 +76,7 @@ class Consts(NamedTuple):
     link_model: int            # LINK_MODELS
     end_rule: int              # contact.END_RULES (paper contact; split otherwise)
     vertex_on: bool
+    vertex_dot_weight: bool    # the authors' |c_a . c_b| vertex-contact weight
     skin: float                # Verlet skin, mm
     link_exclude: int          # links of one worm within this index distance are never paired
     wall_mode: int             # 0 none, 1 soft walls, 2 the authors' projection
@@ -267,7 +268,7 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
         h_link=float(h_link), h_vertex=float(worm.vertex_contact_radius),
         radius=float(worm.radius), link_model=LINK_MODELS[link_model],
         end_rule=END_RULES[f.end_force] if link_model == "paper" else END_SPLIT,
-        vertex_on=bool(vc), skin=float(skin_fraction * worm.radius), link_exclude=link_exclude,
+        vertex_on=bool(vc), vertex_dot_weight=bool(f.vertex_weight == "dot"), skin=float(skin_fraction * worm.radius), link_exclude=link_exclude,
         wall_mode=wall_mode, floor_on=bool(scene.has_floor),
         dish_radius=float(scene.dish_radius) if scene.dish_radius is not None else 0.0,
         wall_stiffness=float(k_wall), box=box, noise_amp=np.ascontiguousarray(noise_amp),
