@@ -159,3 +159,31 @@ def test_vertex_contact_weight_of_the_paper_preset_is_the_authors():
     assert np.abs(other - expected).max() > 1e-3 * scale
     with pytest.raises(ValueError, match="vertex_weight"):
         Fidelity(vertex_weight="cosine")
+
+
+def test_drive_start_random_heading_at_plus_alpha():
+    """`paper` starts every head drive at +alpha with a uniformly random heading (the authors'
+    code); ``head-tangent`` points it along the head and draws the sign (sec. 2.3.1)."""
+    from wormenv.sim import Simulator
+
+    assert FIDELITY_PRESETS["paper"].drive_start == "random-heading"
+    thetas, signs = [], []
+    for seed in range(5):
+        sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=seed, fidelity="paper")
+        thetas.append(sim.head_state["theta"])
+        np.testing.assert_array_equal(sim.head_state["sign"], 1.0)
+    thetas = np.concatenate(thetas)
+    assert np.all((thetas >= 0) & (thetas < 2 * np.pi))
+    # uniform headings: the mean resultant length of 40 of them is ~ 1/sqrt(40) = 0.16
+    assert abs(np.exp(1j * thetas).mean()) < 0.4
+    for seed in range(3):
+        sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=seed,
+                                    fidelity=FIDELITY_PRESETS["paper"].replace(
+                                        drive_start="head-tangent"))
+        x = sim.positions
+        t = x[:, -1, :2] - x[:, -2, :2]
+        np.testing.assert_allclose(sim.head_state["theta"], np.arctan2(t[:, 1], t[:, 0]))
+        signs.append(sim.head_state["sign"])
+    assert set(np.concatenate(signs)) == {-1.0, 1.0}
+    with pytest.raises(ValueError, match="drive_start"):
+        Fidelity(drive_start="north")

@@ -294,15 +294,21 @@ class Batch:
                       S.reference_twist):
             field[k] = 0.0
         S.x[k, :] = positions
-        # the drive starts along each head's horizontal tangent (random if it is vertical), and
-        # S_0 ~ Bernoulli(1/2) (sec. 2.3.1): each worm turns either way
-        t = positions[:, -1, :2] - positions[:, -2, :2]
-        theta = np.arctan2(t[:, 1], t[:, 0])
-        flat = np.hypot(t[:, 0], t[:, 1]) < 1e-9
-        if np.any(flat):
-            theta[flat] = rng.uniform(0.0, 2.0 * np.pi, int(flat.sum()))
-        S.head_theta[k] = theta
-        S.head_sign[k] = np.where(rng.random(self.n_worms) < 0.5, -1.0, 1.0)
+        if self.fidelity.drive_start == "random-heading":
+            # the authors' code: every worm turns at +alpha (S_0 = 0) from a uniformly random
+            # heading, whatever the direction its head points in
+            S.head_theta[k] = rng.uniform(0.0, 2.0 * np.pi, self.n_worms)
+            S.head_sign[k] = 1.0
+        else:
+            # along each head's horizontal tangent (random if it is vertical), and
+            # S_0 ~ Bernoulli(1/2) (sec. 2.3.1): each worm turns either way
+            t = positions[:, -1, :2] - positions[:, -2, :2]
+            theta = np.arctan2(t[:, 1], t[:, 0])
+            flat = np.hypot(t[:, 0], t[:, 1]) < 1e-9
+            if np.any(flat):
+                theta[flat] = rng.uniform(0.0, 2.0 * np.pi, int(flat.sum()))
+            S.head_theta[k] = theta
+            S.head_sign[k] = np.where(rng.random(self.n_worms) < 0.5, -1.0, 1.0)
         S.head_force[k] = self.params.drive.force
         S.controlled[k] = False
         for field in (S.command_turn, S.command_force, S.command_vertical):

@@ -28,6 +28,7 @@ END_FORCES = ("split", "whole", "concatenated")
 INTEGRATORS = ("implicit-cg", "implicit-lagged", "implicit-sweeps")
 NOISE_DISTRIBUTIONS = ("gaussian", "uniform")
 VERTEX_WEIGHTS = ("product", "dot")
+DRIVE_STARTS = ("head-tangent", "random-heading")
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,11 @@ class Fidelity:
     crossing at right angles. (On their joined array a worm's end vertex other than the array's
     two ends averages its end edge with the joining link into its chord, and the head of worm w
     never meets the tail of worm w + 1; both are artefacts of the layout, not reproduced.)
+
+    ``drive_start``: how the head drive of eq. 11 starts. ``head-tangent``: n_theta along each
+    head's horizontal tangent, the turning sign (-1)^S_0 with S_0 ~ Bernoulli(1/2) as sec.
+    2.3.1 writes; ``random-heading``: the authors' code, every worm at +alpha (S_0 = 0) with a
+    uniformly random heading.
     """
 
     twist: bool = False
@@ -97,6 +103,7 @@ class Fidelity:
     bending: str = "curvature"
     end_force: str = "split"
     vertex_weight: str = "product"
+    drive_start: str = "head-tangent"
     name: str = "custom"
 
     def __post_init__(self):
@@ -118,6 +125,8 @@ class Fidelity:
         if self.vertex_weight not in VERTEX_WEIGHTS:
             raise ValueError(f"vertex_weight must be one of {VERTEX_WEIGHTS}, "
                              f"got {self.vertex_weight!r}")
+        if self.drive_start not in DRIVE_STARTS:
+            raise ValueError(f"drive_start must be one of {DRIVE_STARTS}, got {self.drive_start!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.n_edges is not None:
@@ -142,7 +151,7 @@ class Fidelity:
 FIDELITY_PRESETS = {
     "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
     "paper": Fidelity(bending="turning-angle", end_force="concatenated", vertex_weight="dot",
-                      name="paper"),
+                      drive_start="random-heading", name="paper"),
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
                          twist=True, name="accurate"),
 }
