@@ -187,3 +187,47 @@ def test_drive_start_random_heading_at_plus_alpha():
     assert set(np.concatenate(signs)) == {-1.0, 1.0}
     with pytest.raises(ValueError, match="drive_start"):
         Fidelity(drive_start="north")
+
+
+def test_rest_lengths_from_the_initial_condition(tmp_path):
+    """``rest_lengths="initial"`` (the `paper` preset) starts a jittered layout free of
+    stretching stress; ``uniform`` (l0 = L / n_edges) stretches or squeezes every edge the
+    jitter moved. The rest lengths are state: a checkpoint keeps them."""
+    from wormenv.sim import Simulator
+    from wormenv.sim.initial import named_initial_condition
+
+    params = Params()
+    ic = named_initial_condition("8_worms", params.worm, rng=np.random.default_rng(5))
+    edges = np.linalg.norm(np.diff(ic.positions, axis=1), axis=-1)
+    assert np.abs(edges / params.worm.edge_length - 1).max() > 3e-3      # the jitter
+    paper = Simulator(params, ic, fidelity="paper", seed=0)
+    assert paper.fidelity.rest_lengths == "initial"
+    np.testing.assert_array_equal(paper.state.rest_lengths[0], edges)
+    assert paper.energy()["stretching"] < 1e-20 * params.worm.stretching_stiffness
+    uniform = Simulator(params, ic, fidelity=FIDELITY_PRESETS["paper"].replace(
+        rest_lengths="uniform"), seed=0)
+    np.testing.assert_array_equal(uniform.state.rest_lengths[0], params.worm.edge_length)
+    strain = edges / params.worm.edge_length - 1
+    expected = 0.5 * params.worm.stretching_stiffness * params.worm.edge_length * (strain ** 2).sum()
+    assert uniform.energy()["stretching"] == pytest.approx(expected, rel=1e-9)
+    paper.step(20)
+    path = paper.save(tmp_path / "rest")
+    restored = Simulator.load(path)
+    np.testing.assert_array_equal(restored.state.rest_lengths, paper.state.rest_lengths)
+    paper.step(5)
+    restored.step(5)
+    np.testing.assert_array_equal(restored.positions, paper.positions)
+    # a version 2 file (one l0 for all edges) is read with rest lengths l0
+    import json
+
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k != "rest_lengths"}
+    header = json.loads(str(arrays.pop("header")))
+    header["version"] = 2
+    header["fidelity"]["rest_lengths"] = "uniform"
+    old = tmp_path / "v2.npz"
+    np.savez(old, header=json.dumps(header), **arrays)
+    np.testing.assert_array_equal(Simulator.load(old).state.rest_lengths,
+                                  params.worm.edge_length)
+    with pytest.raises(ValueError, match="rest_lengths"):
+        Fidelity(rest_lengths="relaxed")

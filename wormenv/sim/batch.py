@@ -294,6 +294,11 @@ class Batch:
                       S.reference_twist):
             field[k] = 0.0
         S.x[k, :] = positions
+        # stretching rest lengths: l0 for every edge, or (the authors') each edge's initial one
+        if self.fidelity.rest_lengths == "initial":
+            S.rest_lengths[k] = np.linalg.norm(np.diff(positions, axis=1), axis=-1)
+        else:
+            S.rest_lengths[k] = C.rest_length
         if self.fidelity.drive_start == "random-heading":
             # the authors' code: every worm turns at +alpha (S_0 = 0) from a uniformly random
             # heading, whatever the direction its head points in

@@ -66,6 +66,40 @@ def stretching_forces(x, rest_length, stiffness, forces):
 
 
 @njit(cache=True)
+def stretching_forces_per_edge(x, rest_lengths, stiffness, forces):
+    """E_s = (1/2) EA sum_k l0_k (|e_k| / l0_k - 1)^2 with each edge's own rest length.
+
+    ``rest_lengths`` (N, n - 1), mm: the authors take them from the initial condition, so that
+    a start is free of stretching stress. Otherwise as :func:`stretching_forces` (which this
+    equals, bit for bit, when every l0_k is the same l0).
+    """
+    n_worms, n_vertices = x.shape[0], x.shape[1]
+    energy = 0.0
+    for w in range(n_worms):
+        for k in range(n_vertices - 1):
+            l0 = rest_lengths[w, k]
+            inv_l0 = 1.0 / l0
+            e0 = x[w, k + 1, 0] - x[w, k, 0]
+            e1 = x[w, k + 1, 1] - x[w, k, 1]
+            e2 = x[w, k + 1, 2] - x[w, k, 2]
+            length = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            strain = length * inv_l0 - 1.0
+            energy += 0.5 * stiffness * l0 * strain * strain
+            if length > _TINY:
+                scale = stiffness * strain / length
+                f0 = scale * e0
+                f1 = scale * e1
+                f2 = scale * e2
+                forces[w, k, 0] += f0
+                forces[w, k, 1] += f1
+                forces[w, k, 2] += f2
+                forces[w, k + 1, 0] -= f0
+                forces[w, k + 1, 1] -= f1
+                forces[w, k + 1, 2] -= f2
+    return energy
+
+
+@njit(cache=True)
 def bending_forces(x, rest_length, stiffness, forces):
     """Bending energy E_b = sum_i E_b I |kb_i|^2 / (2 l0) over interior vertices (sec. 2.2.1, E_b).
 

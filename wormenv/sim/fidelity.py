@@ -29,6 +29,7 @@ INTEGRATORS = ("implicit-cg", "implicit-lagged", "implicit-sweeps")
 NOISE_DISTRIBUTIONS = ("gaussian", "uniform")
 VERTEX_WEIGHTS = ("product", "dot")
 DRIVE_STARTS = ("head-tangent", "random-heading")
+REST_LENGTHS = ("uniform", "initial")
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,13 @@ class Fidelity:
     head's horizontal tangent, the turning sign (-1)^S_0 with S_0 ~ Bernoulli(1/2) as sec.
     2.3.1 writes; ``random-heading``: the authors' code, every worm at +alpha (S_0 = 0) with a
     uniformly random heading.
+
+    ``rest_lengths`` (stretching, E_s): ``uniform`` gives every edge the rest length
+    l0 = L / n_edges; ``initial`` (the authors') each edge its length in the initial condition,
+    so a start carries no stretching stress (the authors' 21-worm tangle has edges 1.3 % longer
+    than L / 41 on average, up to 5 %; the straight layouts equal L / 41 up to their jitter).
+    Masses, drag, noise, the viscous term and twist keep l0 (the authors take those from the
+    initial lengths too: the same to the jitter for the straight layouts).
     """
 
     twist: bool = False
@@ -104,6 +112,7 @@ class Fidelity:
     end_force: str = "split"
     vertex_weight: str = "product"
     drive_start: str = "head-tangent"
+    rest_lengths: str = "uniform"
     name: str = "custom"
 
     def __post_init__(self):
@@ -127,6 +136,9 @@ class Fidelity:
                              f"got {self.vertex_weight!r}")
         if self.drive_start not in DRIVE_STARTS:
             raise ValueError(f"drive_start must be one of {DRIVE_STARTS}, got {self.drive_start!r}")
+        if self.rest_lengths not in REST_LENGTHS:
+            raise ValueError(f"rest_lengths must be one of {REST_LENGTHS}, "
+                             f"got {self.rest_lengths!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.n_edges is not None:
@@ -151,7 +163,7 @@ class Fidelity:
 FIDELITY_PRESETS = {
     "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
     "paper": Fidelity(bending="turning-angle", end_force="concatenated", vertex_weight="dot",
-                      drive_start="random-heading", name="paper"),
+                      drive_start="random-heading", rest_lengths="initial", name="paper"),
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
                          twist=True, name="accurate"),
 }

@@ -45,12 +45,16 @@ def contact_forces(x, forces, energies, C, link_pairs, vertex_pairs):
 
 
 @njit(cache=True)
-def conservative_forces(x, forces, energies, C, link_pairs, vertex_pairs):
+def conservative_forces(x, rest_lengths, forces, energies, C, link_pairs, vertex_pairs):
     """Zero ``forces`` and ``energies``, then add every conservative force at ``x`` but twist:
-    stretching, bending, contact, soft walls (energies by slot of `state.ENERGY_TERMS`)."""
+    stretching (each edge's rest length from ``rest_lengths`` if ``C.per_edge_rest``, else
+    l0), bending, contact, soft walls (energies by slot of `state.ENERGY_TERMS`)."""
     forces[:] = 0.0
     energies[:] = 0.0
-    energies[0] = el.stretching_forces(x, C.rest_length, C.stretching, forces)
+    if C.per_edge_rest:
+        energies[0] = el.stretching_forces_per_edge(x, rest_lengths, C.stretching, forces)
+    else:
+        energies[0] = el.stretching_forces(x, C.rest_length, C.stretching, forces)
     if C.bend_model == 1:
         energies[1] = el.turning_angle_bending_forces(x, C.bending, forces)
     else:

@@ -25,6 +25,7 @@ commit flips ``parity[k]``, so nothing is copied and a failed step leaves the st
 | link_pairs, vertex_pairs | (K, capacity, 4) int64 | the Verlet pair lists (rows ``[w_a, i, w_b, j]``) |
 | n_link_pairs, n_vertex_pairs | (K,) int64 | how many rows of each list are in use |
 | x_ref | (K, N, n, 3) | the positions at the last rebuild of the pair lists |
+| rest_lengths | (K, N, n-1) | each edge's rest length (mm): l0, or its initial length |
 | steps, substepped, iterations | (K,) int64 | steps taken, steps that needed substeps, last CG iterations |
 
 The numpy Generators that draw the blocks are not arrays; their states go into a checkpoint's
@@ -44,7 +45,7 @@ from wormenv.sim import integrator as it
 from wormenv.sim.contact import END_RULES, END_SPLIT
 from wormenv.sim.drive import drive_constants
 
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3
 # Bit generators a checkpoint may name (numpy's own; anything else is refused, never called).
 BIT_GENERATORS = ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
 # Energy slots of `Work.energies` (the order `wormenv.sim.forces` writes them in).
@@ -56,7 +57,7 @@ INTEGRATORS = {"implicit-cg": 0, "implicit-sweeps": 1, "implicit-lagged": 2}
 SINGLE_FIELDS = ("parity", "head_theta", "head_sign", "head_force", "controlled", "command_turn",
                  "command_force", "command_vertical", "normals", "uniforms", "cursor",
                  "link_pairs", "n_link_pairs", "vertex_pairs", "n_vertex_pairs", "x_ref", "steps",
-                 "substepped", "iterations")
+                 "substepped", "iterations", "rest_lengths")
 # Status codes of a step (`wormenv.sim.step`).
 OK, TOO_FAR, NOT_FINITE, PAIRS_FULL, STIFF = 0, 1, 2, 3, 4
 
@@ -65,6 +66,7 @@ class Consts(NamedTuple):
     """The constants of the composed model, shared by every world of a record."""
     dt: float                  # s
     rest_length: float         # l0, mm
+    per_edge_rest: bool        # stretching from State.rest_lengths (Fidelity.rest_lengths)
     stretching: float          # EA, uN
     bending: float             # E_b I, uN mm^2
     bend_model: int            # 0 curvature binormal, 1 the authors' turning angle
@@ -148,6 +150,7 @@ class State(NamedTuple):
     steps: np.ndarray
     substepped: np.ndarray
     iterations: np.ndarray
+    rest_lengths: np.ndarray
 
 
 class Work(NamedTuple):
@@ -197,7 +200,7 @@ def allocate_state(worlds: int, n_worms: int, n_vertices: int, block: int, n_nor
         vertex_pairs=f((K, vertex_capacity, 4), dtype=np.int64),
         n_vertex_pairs=f(K, dtype=np.int64),
         x_ref=f((K, N, n, 3)), steps=f(K, dtype=np.int64), substepped=f(K, dtype=np.int64),
-        iterations=f(K, dtype=np.int64))
+        iterations=f(K, dtype=np.int64), rest_lengths=f((K, N, ne)))
 
 
 def allocate_work(worlds: int, n_worms: int, n_vertices: int) -> Work:
@@ -261,7 +264,8 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
     ])
     box = np.zeros(3) if scene.kind != "periodic" else np.array(scene.box, dtype=np.float64)
     return Consts(
-        dt=float(dt), rest_length=float(l0), stretching=float(worm.stretching_stiffness),
+        dt=float(dt), rest_length=float(l0), per_edge_rest=bool(f.rest_lengths == "initial"),
+        stretching=float(worm.stretching_stiffness),
         bending=float(worm.bending_stiffness),
         bend_model=1 if f.bending == "turning-angle" else 0,
         contact=float(worm.contact_stiffness), stiffening=float(worm.contact_stiffening),
@@ -313,7 +317,8 @@ def load_record(path) -> tuple[dict, State]:
 
     Every field must be present with its dtype and a shape consistent with the others, every
     float finite; the header must be JSON of this version. Old files (version 1) are refused
-    with a message saying so. Raises ValueError naming the file and the field.
+    with a message saying so; version 2 files, which had one rest length l0 for all edges, are
+    read with ``rest_lengths`` filled with it. Raises ValueError naming the file and the field.
     """
     path = Path(path)
     if path.is_dir():
@@ -344,6 +349,18 @@ def load_record(path) -> tuple[dict, State]:
         _refuse(path, "version", "this file was written by wormenv 0.1 (checkpoint version 1), "
                 "whose state layout is gone; re-run it from its initial condition with this "
                 f"version (checkpoint version {CHECKPOINT_VERSION})")
+    if version == 2 and "rest_lengths" not in arrays and "x" in arrays:
+        # version 2 had one rest length l0 for every edge: the same model in this layout
+        try:
+            worm = header["params"]["worm"]
+            l0 = float(worm["length"]) / int(worm["n_edges"])
+        except (KeyError, TypeError, ValueError, ZeroDivisionError):
+            _refuse(path, "header", "a version 2 file needs params.worm length and n_edges")
+        x = arrays["x"]
+        if x.ndim == 5:
+            arrays["rest_lengths"] = np.full((x.shape[0], x.shape[2], x.shape[3] - 1), l0)
+        header = dict(header, version=CHECKPOINT_VERSION)
+        version = CHECKPOINT_VERSION
     if version != CHECKPOINT_VERSION:
         _refuse(path, "version", f"{version!r} is not {CHECKPOINT_VERSION}")
     missing = [k for k in State._fields if k not in arrays]
@@ -376,7 +393,8 @@ def load_record(path) -> tuple[dict, State]:
               "tangent": (K, 2, N, ne, 3), "director": (K, 2, N, ne, 3),
               "reference_twist": (K, 2, N, ne - 1), "uniforms": (K, B, N), "cursor": (K,),
               "n_link_pairs": (K,), "n_vertex_pairs": (K,), "x_ref": (K, N, n, 3),
-              "steps": (K,), "substepped": (K,), "iterations": (K,)}
+              "steps": (K,), "substepped": (K,), "iterations": (K,),
+              "rest_lengths": (K, N, ne)}
     for name in ("head_theta", "head_sign", "head_force", "controlled", "command_turn",
                  "command_force", "command_vertical"):
         expect[name] = (K, N)
@@ -401,6 +419,8 @@ def load_record(path) -> tuple[dict, State]:
         _refuse(path, "cursor", f"must lie in [0, {B}]")
     if np.any(s.steps < 0):
         _refuse(path, "steps", "must be >= 0")
+    if np.any(s.rest_lengths <= 0):
+        _refuse(path, "rest_lengths", "must be > 0")
     rng = header.get("rng")
     names = header.get("bit_generator")
     if not isinstance(rng, list) or not isinstance(names, list) or len(rng) != K \

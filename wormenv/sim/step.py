@@ -43,7 +43,7 @@ _EMPTY_I = np.zeros(0, dtype=np.int64)
 def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
             x, v, a, xb, vb, ab, theta, omega, alpha_w, tangent, director, ref_twist,
             theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
-            link_pairs, vertex_pairs, x_ref, row, head_theta, head_force, controlled,
+            link_pairs, vertex_pairs, x_ref, rest_lengths, row, head_theta, head_force, controlled,
             command_force, command_vertical, xi_head, forces, energies, torques, tw_scratch,
             rhs, cg, pdiag, pscratch):
     """One step of length ``dt`` from (x, v, a) and the twist state into the ``*_b`` buffers.
@@ -72,7 +72,7 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
         if stiffest > stiff_limit:
             return STIFF, new_link, new_vertex, rebuilt, 0
     # 3. forces at the new positions
-    fc.conservative_forces(xb, forces, energies, C, new_link, new_vertex)
+    fc.conservative_forces(xb, rest_lengths, forces, energies, C, new_link, new_vertex)
     if C.twist_on:
         # frames carried to x' by parallel transport in time (into the buffers, so that a
         # failed step leaves the old ones), then the twist energy at (x', theta')
@@ -128,9 +128,9 @@ def _fits(S, link, vertex):
 def _in_pieces(C, n, dt_piece, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
                x, v, a, theta, omega, alpha_w, tangent, director, ref_twist,
                xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
-               link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
-               cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
-               pscratch):
+               link, vertex, x_ref, rest_lengths, row, head_theta, head_force, controlled,
+               cmd_force, cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
+               pdiag, pscratch):
     """The step as ``n`` pieces of ``dt_piece`` from the state (only read) into the buffers,
     with the step's random numbers held over the pieces (the factorisation passed is for
     ``dt_piece``). Returns (status, link pairs, vertex pairs, CG iterations, the positions of
@@ -146,7 +146,7 @@ def _in_pieces(C, n, dt_piece, c_prime, inv_denom, diag, off, friction_scale, st
             C, dt_piece, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
             xs, vs, acc, xb, vb, ab, ts, os_, als, tans, dirs, refs,
             theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
-            ls, vps, xr, row, head_theta, head_force, controlled, cmd_force,
+            ls, vps, xr, rest_lengths, row, head_theta, head_force, controlled, cmd_force,
             cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
             pdiag, pscratch)
         if status != OK:
@@ -197,6 +197,7 @@ def run_world(S, W, C, k, n_steps):
     tw_scratch, xi_head = W.twist_scratch[k], W.xi_head[k]
     rhs, cg, pdiag, pscratch = W.rhs[k], W.cg[k], W.pdiag[k], W.pscratch[k]
     x_ref = S.x_ref[k]
+    rest_lengths = S.rest_lengths[k]
     head_theta, head_sign, head_force = S.head_theta[k], S.head_sign[k], S.head_force[k]
     controlled, cmd_turn = S.controlled[k], S.command_turn[k]
     cmd_force, cmd_vertical = S.command_force[k], S.command_vertical[k]
@@ -231,9 +232,9 @@ def run_world(S, W, C, k, n_steps):
                 C, C.dt, C.c_prime, C.inv_denom, C.diag, C.off, C.friction_scale, stiff_limit,
                 x, v, a, xb, vb, ab, theta, omega, alpha_w, tangent, director, ref_twist,
                 theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
-                link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
-                cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
-                pscratch)
+                link, vertex, x_ref, rest_lengths, row, head_theta, head_force, controlled,
+                cmd_force, cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
+                pdiag, pscratch)
             pieced = False
             xr_keep = x_ref
         else:
@@ -242,9 +243,9 @@ def run_world(S, W, C, k, n_steps):
                 C.friction_scale, stiff_limit,
                 x, v, a, theta, omega, alpha_w, tangent, director, ref_twist,
                 xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
-                link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
-                cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
-                pscratch)
+                link, vertex, x_ref, rest_lengths, row, head_theta, head_force, controlled,
+                cmd_force, cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
+                pdiag, pscratch)
             rebuilt = True
             pieced = True
         retried = False
@@ -257,9 +258,9 @@ def run_world(S, W, C, k, n_steps):
                 C.sub_friction_scale, np.inf,
                 x, v, a, theta, omega, alpha_w, tangent, director, ref_twist,
                 xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
-                link, vertex, x_ref, row, head_theta, head_force, controlled, cmd_force,
-                cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg, pdiag,
-                pscratch)
+                link, vertex, x_ref, rest_lengths, row, head_theta, head_force, controlled,
+                cmd_force, cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
+                pdiag, pscratch)
             rebuilt = True
             pieced = True
         if status != OK:
@@ -315,7 +316,7 @@ def start_world(S, W, C, k):
         return False
     S.x_ref[k] = x
     forces = W.forces[k]
-    fc.conservative_forces(x, forces, W.energies[k], C, link, vertex)
+    fc.conservative_forces(x, S.rest_lengths[k], forces, W.energies[k], C, link, vertex)
     torques = W.torques[k]
     if C.twist_on:
         fc.twist_torques(x, S.twist_angle[k, p], S.reference_twist[k, p], forces, torques,
@@ -340,7 +341,8 @@ def world_energies(S, W, C, k):
     x = S.x[k, p]
     link = S.link_pairs[k, :S.n_link_pairs[k]]
     vertex = S.vertex_pairs[k, :S.n_vertex_pairs[k]]
-    fc.conservative_forces(x, W.forces[k], W.energies[k], C, link, vertex)
+    fc.conservative_forces(x, S.rest_lengths[k], W.forces[k], W.energies[k], C, link,
+                           vertex)
     if C.twist_on:
         fc.twist_torques(x, S.twist_angle[k, p], S.reference_twist[k, p], W.forces[k],
                          W.torques[k], W.energies[k], C)
