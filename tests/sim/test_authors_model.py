@@ -224,7 +224,8 @@ def test_rest_lengths_from_the_initial_condition(tmp_path):
         arrays = {k: data[k] for k in data.files if k != "rest_lengths"}
     header = json.loads(str(arrays.pop("header")))
     header["version"] = 2
-    header["fidelity"]["rest_lengths"] = "uniform"
+    for new_field in ("vertex_weight", "drive_start", "rest_lengths"):
+        del header["fidelity"][new_field]             # version 2 had none of them
     old = tmp_path / "v2.npz"
     np.savez(old, header=json.dumps(header), **arrays)
     np.testing.assert_array_equal(Simulator.load(old).state.rest_lengths,
