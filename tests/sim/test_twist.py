@@ -30,22 +30,24 @@ class TwistState:
         advance_reference_frame(x, self.tangent, self.director, self.ref_twist)
         self.theta = rng.normal(size=(x.shape[0], x.shape[1] - 1))
 
-    def energy_at(self, y, theta=None):
+    def energy_at(self, y, theta=None, voronoi=False):
         """Energy after moving to y with the frames transported in time (state unchanged)."""
         t, d, m = self.tangent.copy(), self.director.copy(), self.ref_twist.copy()
         advance_reference_frame(y, t, d, m)
         return twist_forces(y, self.theta if theta is None else theta, m, 0.9, BETA,
-                            np.zeros_like(y), np.zeros_like(self.theta))
+                            np.zeros_like(y), np.zeros_like(self.theta), voronoi)
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_twist_force_is_minus_energy_gradient(seed):
+@pytest.mark.parametrize("seed,voronoi", [(0, False), (1, False), (2, False), (0, True),
+                                          (1, True)])
+def test_twist_force_is_minus_energy_gradient(seed, voronoi):
+    """Exact gradients, with the Voronoi length l0 or (the authors') the current one."""
     rng = np.random.default_rng(seed)
     x = random_worms(rng, n_worms=3, n_vertices=10, l0=0.9, bend=0.7, stretch=0.1)
     state = TwistState(x, rng)
     forces, torques = np.zeros_like(x), np.zeros_like(state.theta)
-    energy = twist_forces(x, state.theta, state.ref_twist, 0.9, BETA, forces, torques)
-    assert energy == pytest.approx(state.energy_at(x), rel=1e-12)
+    energy = twist_forces(x, state.theta, state.ref_twist, 0.9, BETA, forces, torques, voronoi)
+    assert energy == pytest.approx(state.energy_at(x, voronoi=voronoi), rel=1e-12)
     assert energy > 0
 
     step = 1e-6
@@ -54,7 +56,8 @@ def test_twist_force_is_minus_energy_gradient(seed):
         plus, minus = x.copy(), x.copy()
         plus[idx] += step
         minus[idx] -= step
-        grad[idx] = (state.energy_at(plus) - state.energy_at(minus)) / (2 * step)
+        grad[idx] = (state.energy_at(plus, voronoi=voronoi)
+                     - state.energy_at(minus, voronoi=voronoi)) / (2 * step)
     assert np.abs(grad).max() > 0.1 * BETA       # bent and twisted: positions feel the twist
     np.testing.assert_allclose(forces, -grad, atol=1e-6 * np.abs(grad).max(), rtol=0)
 
@@ -63,7 +66,8 @@ def test_twist_force_is_minus_energy_gradient(seed):
         plus, minus = state.theta.copy(), state.theta.copy()
         plus[idx] += step
         minus[idx] -= step
-        grad_theta[idx] = (state.energy_at(x, plus) - state.energy_at(x, minus)) / (2 * step)
+        grad_theta[idx] = (state.energy_at(x, plus, voronoi)
+                           - state.energy_at(x, minus, voronoi)) / (2 * step)
     np.testing.assert_allclose(torques, -grad_theta, atol=1e-6 * np.abs(grad_theta).max())
     # the energy depends on differences of theta only: the torques cancel on each worm
     np.testing.assert_allclose(torques.sum(axis=1), 0.0, atol=1e-12 * np.abs(torques).max())

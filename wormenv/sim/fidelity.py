@@ -30,6 +30,7 @@ NOISE_DISTRIBUTIONS = ("gaussian", "uniform")
 VERTEX_WEIGHTS = ("product", "dot")
 DRIVE_STARTS = ("head-tangent", "random-heading")
 REST_LENGTHS = ("uniform", "initial")
+TWIST_LENGTHS = ("rest", "voronoi")
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,10 @@ class Fidelity:
     than L / 41 on average, up to 5 %; the straight layouts equal L / 41 up to their jitter).
     Masses, drag, noise, the viscous term and twist keep l0 (the authors take those from the
     initial lengths too: the same to the jitter for the straight layouts).
+
+    ``twist_length`` (with ``twist``): the Voronoi length l_i that the twist energy
+    mu_b J m_i^2 / (2 l_i) divides by: ``rest`` l0, or ``voronoi`` the current
+    (|e_{i-1}| + |e_i|) / 2 as in the authors' code (`twist.twist_forces`).
     """
 
     twist: bool = False
@@ -113,6 +118,7 @@ class Fidelity:
     vertex_weight: str = "product"
     drive_start: str = "head-tangent"
     rest_lengths: str = "uniform"
+    twist_length: str = "rest"
     name: str = "custom"
 
     def __post_init__(self):
@@ -139,6 +145,9 @@ class Fidelity:
         if self.rest_lengths not in REST_LENGTHS:
             raise ValueError(f"rest_lengths must be one of {REST_LENGTHS}, "
                              f"got {self.rest_lengths!r}")
+        if self.twist_length not in TWIST_LENGTHS:
+            raise ValueError(f"twist_length must be one of {TWIST_LENGTHS}, "
+                             f"got {self.twist_length!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.n_edges is not None:

@@ -71,7 +71,7 @@ def twist_torques(x, theta, ref_twist, forces, torques, energies, C):
     """The twist energy's forces into ``forces`` and torques into ``torques`` (zeroed here)."""
     torques[:] = 0.0
     energies[6] = tw.twist_forces(x, theta, ref_twist, C.rest_length, C.twist_consts[3], forces,
-                                  torques)
+                                  torques, C.twist_voronoi)
 
 
 @njit(cache=True)

@@ -117,6 +117,7 @@ class Consts(NamedTuple):
     sub_off: np.ndarray
     sub_friction_scale: float
     twist_on: bool
+    twist_voronoi: bool        # twist energy over the current Voronoi length (the authors')
     twist_consts: np.ndarray   # (6,) rho J l0, gamma_d J l0, eta J / l0, mu_b J, noise, zeta_tw J
 
 
@@ -288,7 +289,8 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
         pieces=int(pieces), stiff_contact=float(stiff_contact),
         sub_c_prime=ds.c_prime, sub_inv_denom=ds.inv_denom, sub_diag=ds.diag, sub_off=ds.off,
         sub_friction_scale=0.5 * fine * worm.friction * worm.area,
-        twist_on=bool(f.twist), twist_consts=twist_consts)
+        twist_on=bool(f.twist), twist_voronoi=bool(f.twist_length == "voronoi"),
+        twist_consts=twist_consts)
 
 
 # --- checkpoints ---------------------------------------------------------------------------------

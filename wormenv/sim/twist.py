@@ -13,7 +13,10 @@ The twist of the material frame at interior vertex i, between edges i - 1 and i,
 where the reference twist m_ref_i is the signed angle about t_i from the *space*-parallel
 transport of u_{i-1} onto edge i to u_i. The discrete twist energy (sec. 2.2.1, E_tw) is
 
-    E_tw = sum_i mu_b J m_i^2 / (2 l0)          (twist density m_i / l0, Voronoi length l0).
+    E_tw = sum_i mu_b J m_i^2 / (2 l_i)         (twist density m_i / l_i, Voronoi length l_i),
+
+with l_i the rest length l0 or (``Fidelity.twist_length="voronoi"``, the authors') the current
+Voronoi length (|e_{i-1}| + |e_i|) / 2.
 
 Its gradient in the twist angles gives the elastic torques tau_e = -dE/dtheta_e of eq. 6b; its
 gradient in the positions follows from dm_ref_i / dx (kb_i / (2 |e|) on the three vertices of the
@@ -188,11 +191,14 @@ def advance_reference_frame(x, tangent, director, ref_twist):
 
 
 @njit(cache=True)
-def twist_forces(x, theta, ref_twist, rest_length, stiffness, forces, torques):
-    """Twist energy E_tw = sum_i mu_b J m_i^2 / (2 l0) (sec. 2.2.1, E_tw; torques of eq. 6b).
+def twist_forces(x, theta, ref_twist, rest_length, stiffness, forces, torques, voronoi=False):
+    """Twist energy E_tw = sum_i mu_b J m_i^2 / (2 l_i) (sec. 2.2.1, E_tw; torques of eq. 6b).
 
-    m_i = theta_i - theta_{i-1} + ref_twist_i. Adds -dE/dx into ``forces`` (N, n, 3) and
-    -dE/dtheta into ``torques`` (N, n-1), uN mm; ``stiffness`` is mu_b J (uN mm^2); returns E_tw.
+    m_i = theta_i - theta_{i-1} + ref_twist_i; l_i is the Voronoi length of vertex i: the rest
+    length l0 (``rest_length``), or with ``voronoi`` the current (|e_{i-1}| + |e_i|) / 2, as the
+    authors' code takes it (its gradient then adds a pull along the two edges: a twisted vertex
+    gains by lengthening). Adds -dE/dx into ``forces`` (N, n, 3) and -dE/dtheta into
+    ``torques`` (N, n-1), uN mm; ``stiffness`` is mu_b J (uN mm^2); returns E_tw.
     ``ref_twist`` must belong to ``x`` (call :func:`advance_reference_frame` first).
     """
     n_worms, n_vertices = x.shape[0], x.shape[1]
@@ -201,13 +207,32 @@ def twist_forces(x, theta, ref_twist, rest_length, stiffness, forces, torques):
     for w in range(n_worms):
         for i in range(1, n_vertices - 1):
             m = theta[w, i] - theta[w, i - 1] + ref_twist[w, i - 1]
-            energy += 0.5 * stiffness * m * m * inv_l0
-            g = stiffness * m * inv_l0                   # dE/dm_i
+            a0, a1, a2, b0, b1, b2, la, lb = edge_pair(x, w, i)
+            inv_l = inv_l0
+            if voronoi:
+                if la <= _TINY or lb <= _TINY:
+                    continue
+                inv_l = 2.0 / (la + lb)
+            energy += 0.5 * stiffness * m * m * inv_l
+            g = stiffness * m * inv_l                    # dE/dm_i
             torques[w, i] -= g
             torques[w, i - 1] += g
-            a0, a1, a2, b0, b1, b2, la, lb = edge_pair(x, w, i)
             if la <= _TINY or lb <= _TINY:
                 continue
+            if voronoi:
+                # -dE/dl_i dl_i/dx with dE/dl_i = -mu_b J m^2 / (2 l_i^2), dl_i = (d|a| + d|b|)/2
+                c = 0.25 * stiffness * m * m * inv_l * inv_l
+                ca = c / la
+                cb = c / lb
+                forces[w, i - 1, 0] -= ca * a0
+                forces[w, i - 1, 1] -= ca * a1
+                forces[w, i - 1, 2] -= ca * a2
+                forces[w, i, 0] += ca * a0 - cb * b0
+                forces[w, i, 1] += ca * a1 - cb * b1
+                forces[w, i, 2] += ca * a2 - cb * b2
+                forces[w, i + 1, 0] += cb * b0
+                forces[w, i + 1, 1] += cb * b1
+                forces[w, i + 1, 2] += cb * b2
             d = la * lb + a0 * b0 + a1 * b1 + a2 * b2
             d = max(d, 1e-12 * la * lb)
             # kb = 2 a x b / d; dm/dx_{i-1} = -kb / (2|a|), dm/dx_{i+1} = kb / (2|b|)
