@@ -232,3 +232,21 @@ def test_rest_lengths_from_the_initial_condition(tmp_path):
                                   params.worm.edge_length)
     with pytest.raises(ValueError, match="rest_lengths"):
         Fidelity(rest_lengths="relaxed")
+
+
+def test_walls_follow_the_fidelity_unless_the_scene_names_them():
+    from wormenv.sim import Simulator
+
+    projection = Fidelity(walls="projection")
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", fidelity=projection)
+    assert "wall:projection" in sim.active_terms and "floor:projection" in sim.active_terms
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", fidelity=projection,
+                                scene=Scene("dish", walls="soft"))
+    assert "wall" in sim.active_terms and "wall:projection" not in sim.active_terms
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", fidelity=Fidelity(),
+                                scene=Scene("dish", walls="projection"))
+    assert "wall:projection" in sim.active_terms
+    with pytest.raises(ValueError, match="walls"):
+        Fidelity(walls="glass")
+    with pytest.raises(ValueError, match="walls"):
+        Scene("dish", walls="glass")

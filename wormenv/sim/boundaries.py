@@ -7,8 +7,9 @@ radially. Moving points by hand is not a force, so it neither conserves nor diss
 any controlled way and depends on dt. Here the default walls are soft: a harmonic penalty
 energy (k / 2) d^2 on the penetration depth d of a vertex centre, an exact gradient that enters
 the energy balance. The wall radius is the authors' one (vertex centres stay within R_dish) and
-the floor is at z = h (the worm's surface rests on z = 0). The projection is kept as
-``walls="projection"`` for comparison with their runs.
+the floor is at z = h (the worm's surface rests on z = 0). The projection is
+``walls="projection"``; a scene without its own choice takes the fidelity's
+(``Fidelity.walls``).
 
 The default stiffness k is twice the stretching spring EA / l0 of one link: a head pushing with
 q sinks q l0 / (2 EA) (0.02 mm at paper-slow), a pile of worms pressing on the wall a few times
@@ -39,22 +40,24 @@ class Scene:
     ``kind``: ``dish`` (floor + cylindrical wall about the z axis), ``free`` or ``periodic``.
     ``dish_radius`` (mm) None takes the initial condition's. ``floor`` switches the floor of a
     dish off (a bare cylinder). ``box`` (Lx, Ly, Lz) in mm for a periodic box with its corner at
-    the origin. ``walls``: ``soft`` (penalty energy) or ``projection`` (the authors'). Wall
-    stiffness in uN/mm; None takes 2 EA / l0.
+    the origin. ``walls``: ``soft`` (penalty energy), ``projection`` (the authors'), or None
+    for the fidelity's choice (``Fidelity.walls``). Wall stiffness in uN/mm; None takes
+    2 EA / l0.
     """
 
     kind: str = "dish"
     dish_radius: float | None = None
     floor: bool = True
     box: tuple | None = None
-    walls: str = "soft"
+    walls: str | None = None
     wall_stiffness: float | None = None
 
     def __post_init__(self):
         if self.kind not in SCENE_KINDS:
             raise ValueError(f"scene kind must be one of {SCENE_KINDS}, got {self.kind!r}")
-        if self.walls not in WALL_MODELS:
-            raise ValueError(f"walls must be one of {WALL_MODELS}, got {self.walls!r}")
+        if self.walls is not None and self.walls not in WALL_MODELS:
+            raise ValueError(f"walls must be one of {WALL_MODELS} or None (the fidelity's), "
+                             f"got {self.walls!r}")
         if self.dish_radius is not None:
             check_positive("dish_radius", self.dish_radius)
         if self.wall_stiffness is not None:

@@ -31,6 +31,7 @@ VERTEX_WEIGHTS = ("product", "dot")
 DRIVE_STARTS = ("head-tangent", "random-heading")
 REST_LENGTHS = ("uniform", "initial")
 TWIST_LENGTHS = ("rest", "voronoi")
+WALLS = ("soft", "projection")
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,10 @@ class Fidelity:
     ``twist_length`` (with ``twist``): the Voronoi length l_i that the twist energy
     mu_b J m_i^2 / (2 l_i) divides by: ``rest`` l0, or ``voronoi`` the current
     (|e_{i-1}| + |e_i|) / 2 as in the authors' code (`twist.twist_forces`).
+
+    ``walls`` (a dish whose `Scene` leaves ``walls`` None): ``soft``, a penalty energy on the
+    floor and the wall that enters the energy balance, or ``projection``, the authors' moving
+    of points back each step (`wormenv.sim.boundaries`).
     """
 
     twist: bool = False
@@ -119,6 +124,7 @@ class Fidelity:
     drive_start: str = "head-tangent"
     rest_lengths: str = "uniform"
     twist_length: str = "rest"
+    walls: str = "soft"
     name: str = "custom"
 
     def __post_init__(self):
@@ -148,6 +154,8 @@ class Fidelity:
         if self.twist_length not in TWIST_LENGTHS:
             raise ValueError(f"twist_length must be one of {TWIST_LENGTHS}, "
                              f"got {self.twist_length!r}")
+        if self.walls not in WALLS:
+            raise ValueError(f"walls must be one of {WALLS}, got {self.walls!r}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.n_edges is not None:

@@ -238,7 +238,7 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
     friction_on = bool(f.friction and worm.friction > 0 and link_model != "none")
     k_wall = (scene.wall_stiffness if scene.wall_stiffness is not None
               else wall_stiffness_factor * worm.stretching_stiffness / l0)
-    soft = scene.walls == "soft"
+    soft = (scene.walls if scene.walls is not None else f.walls) == "soft"
     wall_mode = 0 if scene.kind != "dish" else (1 if soft else 2)
     h_link = worm.link_contact_radius
     # Links of one worm closer than 2 h_eff in arc length are not in contact (sec. 2.2.1).
