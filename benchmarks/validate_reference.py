@@ -11,7 +11,9 @@ mean and spread over seeds, next to the same numbers for the authors' stored run
 
 ``--fidelity-changes`` (a JSON object) changes fields of every fidelity named (`Fidelity.replace`),
 ``--walls`` picks the dish's walls; each run also reports how many of its steps needed the retry
-in substeps (`Simulator.substepped`).
+in substeps (`Simulator.substepped`). ``--preset paper-fast`` runs the fast preset instead
+(gamma 0.2, dt 37 us, vertex contact, frames every 200 steps = 7.5 ms; the T_c columns are then
+at a quarter, half, three quarters and the end of the run).
 """
 from __future__ import annotations
 
@@ -58,6 +60,9 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=STEPS)
     ap.add_argument("--fidelity-changes", default="{}",
                     help="JSON object of Fidelity fields changed in every fidelity run")
+    ap.add_argument("--preset", default="paper-slow", choices=["paper-slow", "paper-fast"],
+                    help="parameter preset; paper-fast runs at its own gamma (0.2) and dt, "
+                         "frames every 200 of its steps")
     ap.add_argument("--walls", choices=["soft", "projection", "fidelity"], default="fidelity",
                     help="the dish's walls (default: the fidelity's choice)")
     args = ap.parse_args(argv)
@@ -65,7 +70,8 @@ def main(argv=None):
     scene = Scene("dish") if args.walls == "fidelity" else Scene("dish", walls=args.walls)
     if changes or args.walls != "fidelity":
         print(f"fidelity changes {changes}, walls {args.walls}")
-    params = preset("paper-slow")
+    params = preset(args.preset)
+    gamma = 2.0 if args.preset == "paper-slow" else params.drive.gamma
     header = (f"{'run':18s} {'v mm/s':>6s} {'strain%':>6s} {'r-R mm':>6s} {'z_end':>6s}  "
               f"T_c at alpha t = 31 63 94 126, T_f likewise")
     print(header)
@@ -73,18 +79,19 @@ def main(argv=None):
     if stored.is_file():
         from wormenv.io import read_centrelines
         pos = read_centrelines(stored).positions
-        print(row("stored (authors)", measure(pos, STEPS * params.dt / (len(pos) - 1), 35.0,
-                                                params.worm.edge_length)))
+        base = preset("paper-slow")
+        print(row("stored (authors)", measure(pos, STEPS * base.dt / (len(pos) - 1), 35.0,
+                                                base.worm.edge_length)))
     for fid in args.fidelity:
         results = []
         substepped = 0
         fidelity = as_fidelity(fid).replace(**changes)
         for seed in args.seeds:
-            sim = Simulator.from_preset("paper-slow", ic="8_worms", gamma=2.0, seed=seed,
+            sim = Simulator.from_preset(args.preset, ic="8_worms", gamma=gamma, seed=seed,
                                         fidelity=fidelity, scene=scene)
             t0 = time.perf_counter()
             try:
-                # 75 ms frames whatever the fidelity's dt
+                # 75 ms frames (paper-slow) whatever the fidelity's dt
                 traj = sim.run(args.steps * params.dt, record_every=FRAME_STEPS * params.dt)
             except SimulationUnstable as exc:
                 print(f"{fid} seed {seed}: unstable: {exc} ({sim.substepped} substepped steps)")
