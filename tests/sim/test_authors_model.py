@@ -73,17 +73,27 @@ def joined_link_contact(x: np.ndarray, h_eff: float) -> np.ndarray:
     return vertex_force.reshape(x.shape)
 
 
+def side_by_side(gap: float, jiggle: float, seed: int, n_worms: int = 3, n: int = 8):
+    """Worms of ``n`` vertices side by side ``gap`` mm apart, staggered, heads alternating,
+    every vertex moved by up to ``jiggle`` mm so that neighbours meet at some angle."""
+    rng = np.random.default_rng(seed)
+    x = np.zeros((n_worms, n, 3))
+    for w in range(n_worms):
+        x[w, :, 0] = (np.arange(n) - 0.5 * n) * P.edge_length + 0.3 * w
+        x[w, :, 1] = gap * w
+    x += rng.uniform(-jiggle, jiggle, size=x.shape)
+    x[1::2] = x[1::2, ::-1]
+    return x
+
+
 @pytest.fixture(scope="module")
 def pile():
-    """Four worms of ten vertices crowded so that links overlap, every worm end in contact."""
-    for seed in range(50):
-        rng = np.random.default_rng(seed)
-        x = random_worms(rng, n_worms=4, n_vertices=10, l0=P.edge_length, bend=0.9,
-                         stretch=0.1, spacing=1.2)
-        f = joined_link_contact(x, P.link_contact_radius)
-        if np.all(np.abs(f[:, [0, -1]]).max(axis=-1) > 1e-3 * np.abs(f).max()):
-            return x, f
-    raise AssertionError("no seed put every worm end in contact")
+    """Three worms 1 mm apart (< 2 h_eff): every link, the end links included, presses on its
+    neighbours'."""
+    x = side_by_side(1.0, 0.1, seed=7)
+    f = joined_link_contact(x, P.link_contact_radius)
+    assert np.all(np.abs(f[:, [0, -1]]).max(axis=-1) > 1e-2 * np.abs(f).max())
+    return x, f
 
 
 def test_end_force_of_the_joined_array_is_the_concatenated_rule(pile):
@@ -145,11 +155,9 @@ def authors_vertex_contact(x: np.ndarray, h_eff: float) -> np.ndarray:
 def test_vertex_contact_weight_of_the_paper_preset_is_the_authors():
     """``vertex_weight="dot"`` (the `paper` preset) is the authors' |c_a . c_b| exactly;
     ``product`` is |c_a| |c_b| and repels more wherever the chords are not parallel."""
-    rng = np.random.default_rng(3)
-    x = random_worms(rng, n_worms=4, n_vertices=10, l0=P.edge_length, bend=0.9, stretch=0.1,
-                     spacing=0.8)
+    x = side_by_side(0.6, 0.15, seed=3)                  # 0.6 mm < 2 h_eff,v = 0.75 mm
     expected = authors_vertex_contact(x, P.vertex_contact_radius)
-    assert np.count_nonzero(np.abs(expected).max(axis=-1)) >= 6     # several vertices in contact
+    assert np.count_nonzero(np.abs(expected).max(axis=-1)) >= 12    # most vertices in contact
     vertex_only = FIDELITY_PRESETS["paper"].replace(contact_model="none", vertex_contact=True)
     assert vertex_only.vertex_weight == "dot"
     got = production_contact(vertex_only, x)
