@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.sim.test_elastic import random_worms
 from wormenv.params import Params, WormParams
 from wormenv.sim import forces as fc
 from wormenv.sim import neighbours as nb

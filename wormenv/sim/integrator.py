@@ -135,6 +135,21 @@ def advance_positions(x, v, a, dt, x_out):
 
 
 @njit(cache=True)
+def largest_displacement(x, y):
+    """max_k |y_k - x_k| over all vertices (inf if a coordinate is NaN)."""
+    worst = 0.0
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            d2 = 0.0
+            for c in range(3):
+                d = y[w, k, c] - x[w, k, c]
+                d2 += d * d
+            if not d2 <= worst:
+                worst = d2 if d2 == d2 else np.inf
+    return math.sqrt(worst)
+
+
+@njit(cache=True)
 def velocity_rhs(mass, v, a, forces, dt, rhs):
     """b = M (v + dt a / 2) + dt F / 2."""
     half = 0.5 * dt

@@ -57,12 +57,16 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
     new_link, new_vertex = link_pairs, vertex_pairs
     # 1. positions
     step_move = it.advance_positions(x, v, a, dt, xb)
-    if not step_move <= C.max_move:
-        return TOO_FAR, new_link, new_vertex, False, 0
     if C.wall_mode == 2:
         if C.floor_on:
             bd.project_floor(xb, C.radius, 0.1)
         bd.project_wall(xb, C.dish_radius)
+        # the projection puts points back but keeps their velocity (the authors' scheme): a
+        # head pressing on the wall carries a velocity of ~400 mm/s while it stays put, so the
+        # guard takes the move that is left after the projection
+        step_move = it.largest_displacement(x, xb)
+    if not step_move <= C.max_move:
+        return TOO_FAR, new_link, new_vertex, False, 0
     # 2. neighbour lists
     rebuilt = nb.needs_rebuild(xb, x_ref, C)
     if rebuilt:
