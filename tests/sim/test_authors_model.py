@@ -121,8 +121,18 @@ def test_end_force_of_the_joined_array_is_the_concatenated_rule(pile):
     np.testing.assert_allclose(got["whole"][1:, 0], 2.0 * joined[1:, 0], rtol=1e-10)
 
 
-def test_paper_preset_uses_the_authors_end_rule():
-    assert FIDELITY_PRESETS["paper"].end_force == "concatenated"
+def test_paper_preset_is_the_authors_choice_of_each():
+    paper = FIDELITY_PRESETS["paper"]
+    assert (paper.end_force, paper.vertex_weight, paper.drive_start, paper.rest_lengths,
+            paper.twist, paper.twist_length, paper.walls, paper.bending) == (
+        "concatenated", "dot", "random-heading", "initial", True, "voronoi", "projection",
+        "turning-angle")
+    # the other presets keep the project's forms (the environments were measured with them)
+    for name in ("fast", "accurate"):
+        other = FIDELITY_PRESETS[name]
+        assert (other.end_force, other.vertex_weight, other.drive_start, other.rest_lengths,
+                other.twist_length, other.walls) == (
+            "split", "product", "head-tangent", "uniform", "rest", "soft")
     with pytest.raises(ValueError, match="end_force"):
         Fidelity(end_force="joined")
 
@@ -231,8 +241,9 @@ def test_rest_lengths_from_the_initial_condition(tmp_path):
         arrays = {k: data[k] for k in data.files if k != "rest_lengths"}
     header = json.loads(str(arrays.pop("header")))
     header["version"] = 2
-    for new_field in ("vertex_weight", "drive_start", "rest_lengths"):
+    for new_field in ("vertex_weight", "drive_start", "rest_lengths", "twist_length", "walls"):
         del header["fidelity"][new_field]             # version 2 had none of them
+    header["scene"]["walls"] = "soft"
     old = tmp_path / "v2.npz"
     np.savez(old, header=json.dumps(header), **arrays)
     np.testing.assert_array_equal(Simulator.load(old).state.rest_lengths,

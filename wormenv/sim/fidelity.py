@@ -10,9 +10,11 @@ careful:
 - ``paper``: the authors' model and scheme: link-link contact as they coded it (midpoint
   distance, weight |e_i . e_j|, their end rule ``concatenated``: each worm end takes half of
   its end link's force, only the first and last vertex of all worms joined end to end the
-  whole of it), their turning-angle bending energy, friction implicit in the new velocity, solved by conjugate
-  gradients to a tolerance. Left out: dynamic twist (on in their code; ``twist=True``) and
-  their projection walls (``Scene(walls="projection")``).
+  whole of it), vertex contact weighted by |c_a . c_b|, their turning-angle bending energy,
+  each edge's initial length as its rest length, dynamic twist over the current Voronoi
+  length, the drive started at +alpha from a random heading, their projection walls, friction
+  implicit in the new velocity solved by conjugate gradients to a tolerance. docs/sim.md has
+  the 16-seed effect of each choice.
 - ``accurate``: closest-point (``segment``) contact that does not let worms pass through each
   other, half the time step, a tighter solver tolerance, and dynamic twist (eq. 6b).
 """
@@ -180,7 +182,8 @@ class Fidelity:
 FIDELITY_PRESETS = {
     "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
     "paper": Fidelity(bending="turning-angle", end_force="concatenated", vertex_weight="dot",
-                      drive_start="random-heading", rest_lengths="initial", name="paper"),
+                      drive_start="random-heading", rest_lengths="initial", twist=True,
+                      twist_length="voronoi", walls="projection", name="paper"),
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
                          twist=True, name="accurate"),
 }

@@ -75,10 +75,10 @@ def stability_bound(worm, wall_stiffness: float = 0.0, vertex_contact: bool = Fa
     2.16 at the paper's dt (counting it twice would give a bound of 0.32 ms and refuse the
     authors' step). In 8-worm runs the exact omega_max dt of the whole system, sampled every
     10 frames, stayed at 0.8-2.0; the steps that go beyond are caught by the run-time retry
-    in substeps below. With the authors' end rule (``Fidelity.end_force="whole"``, the
-    ``paper`` preset) a worm's end vertex takes twice its share of its link's contact force and
-    reaches omega dt ~ 2.3 in contact; 17 of 640 000 steps needed the retry over 16 reference
-    runs (none with the split rule). The ``segment`` model can put a pair's whole force on one vertex
+    in substeps below. With the ``whole`` end rule (``Fidelity.end_force``) a worm's end vertex
+    takes twice its share of its link's contact force and reaches omega dt ~ 2.3 in contact;
+    17-18 of 640 000 steps needed the retry over 16 reference runs, 2 with the authors' rule
+    (``concatenated``, which doubles the share at the joined array's two ends only). The ``segment`` model can put a pair's whole force on one vertex
     (closest point at a link end), and a vertex at a crossing is the closest point of up to
     four pairs: counted four times.
     Vertex contact adds K l0^2 / (2 h_eff,v). Deep overlaps stiffen the contact by
