@@ -3,8 +3,8 @@
 The full validation over sixteen seeds is ``benchmarks/validate_reference.py`` (numbers in
 docs/sim.md); here the first two seeds (0 and 1) run the whole 40 000 steps (alpha t = 126) and
 are held to the reference README's numbers and to the statistics of the authors' stored run of
-the same setup. Single runs scatter widely in T_c (0.1 to 5.3 at the end over sixteen seeds,
-mean 2.73 +- 0.41; the authors' two runs 2.45 and 4.98), so the tangling bar here is on the
+the same setup. Single runs scatter widely in T_c (0.0 to 5.1 at the end over sixteen seeds,
+mean 1.97 +- 0.43; the authors' two runs 2.45 and 4.98), so the tangling bar here is on the
 two-seed mean over the last quarter of the run.
 """
 from __future__ import annotations
@@ -51,14 +51,20 @@ def test_head_speed_strain_and_dish(runs, seed):
     r = np.hypot(traj.positions[..., 0], traj.positions[..., 1])
     h = sim.params.worm.radius
     assert r.max() < sim.scene.dish_radius + 0.2 * h
-    assert traj.positions[..., 2].min() > 0.5 * h
+    if "floor:projection" in sim.active_terms:
+        # the authors' floor pushes a point up by a tenth of its depth per step: their stored
+        # run reaches z = -0.085 mm = -0.17 h, with 5 % of its vertices below z = h
+        assert traj.positions[..., 2].min() > -0.5 * h
+        assert (traj.positions[..., 2] < h).mean() < 0.15
+    else:
+        assert traj.positions[..., 2].min() > 0.5 * h
     assert np.all(np.isfinite(sim.velocities))
 
 
 @pytest.mark.slow
 def test_worms_tangle(runs):
     """T_c at r = 1.25 h starts at 0 and rises above 1 on average over the last quarter of the
-    two runs (sixteen seeds in the benchmark: mean 2.73 at the end, above 2 in 9 of 16)."""
+    two runs (sixteen seeds in the benchmark: mean 1.97 at the end, above 2 in 7 of 16)."""
     late = []
     for _, traj in runs:
         stats = traj.tangle_stats(frames=10)           # every 0.75 s
