@@ -14,7 +14,7 @@ import sys
 COMMAND_MODULES = ("wormenv.topology.cli", "wormenv.topology.knots",
                    "wormenv.meanfield.cli", "wormenv.sim.cli",
                    "wormenv.envs.cli", "wormenv.demo", "wormenv.sweep.cli",
-                   "wormenv.viewer.cli")
+                   "wormenv.viewer.cli", "wormenv.bench_cli")
 
 
 def build_parser() -> argparse.ArgumentParser:
