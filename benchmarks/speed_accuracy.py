@@ -118,17 +118,19 @@ class Row:
 ROWS = [
     Row("reference", "reference", {"dt_factor": 0.5}, priority=0, verdict_priority=2,
         note="paper at dt / 2: the reference"),
-    Row("dt/4, 82 edges", "reference", {"dt_factor": 0.25, "n_edges": 82}, priority=0,
-        note="the convergence check"),
+    Row("dt/4, 62 edges", "reference", {"dt_factor": 0.25, "n_edges": 62}, priority=0,
+        note="the convergence check (62 edges: the finest mesh without self-contact, below)"),
     Row("paper", "numerical", {}, priority=0, verdict_priority=0),
     Row("dt x0.25", "numerical", {"dt_factor": 0.25}, priority=1),
     Row("dt x1.1", "numerical", {"dt_factor": 1.1}, priority=1, note="largest dt below the bound"),
     Row("dt x2", "numerical", {"dt_factor": 2.0}, priority=1, note="refused: beyond the bound"),
     Row("dt x2 beyond bound", "numerical", {"dt_factor": 2.0}, beyond_bound=True, priority=2),
     Row("20 edges, dt/2", "numerical", {"n_edges": 20, "dt_factor": 0.5}, priority=1),
-    Row("82 edges, dt/2", "numerical", {"n_edges": 82, "dt_factor": 0.5}, priority=1),
+    Row("62 edges, dt/2", "numerical", {"n_edges": 62, "dt_factor": 0.5}, priority=1),
     Row("20 edges, dt x0.85", "numerical", {"n_edges": 20, "dt_factor": 0.85}, priority=1),
-    Row("82 edges, dt x0.9", "numerical", {"n_edges": 82, "dt_factor": 0.9}, priority=2),
+    Row("82 edges, dt/2", "numerical", {"n_edges": 82, "dt_factor": 0.5}, priority=4,
+        note="links i, i + 2 of one worm touch: the paper model skips only |i - j| <= 1, "
+             "which keeps self-contact out only while 2 l0 > 2 h_eff (n_edges < 64)"),
     Row("lagged", "numerical", {"integrator": "implicit-lagged"}, priority=1),
     Row("uniform noise", "numerical", {"noise_distribution": "uniform"}, priority=1),
     Row("sweeps 1", "numerical", {"integrator": "implicit-sweeps", "sweeps": 1}, priority=2),
@@ -158,7 +160,9 @@ ROWS = [
 ]
 ROW_BY_NAME = {r.name: r for r in ROWS}
 REFERENCE, PAPER = "reference", "paper"
-CONVERGENCE = ("reference", "dt/4, 82 edges", "dt x0.25", "82 edges, dt/2")
+CONVERGENCE = ("reference", "dt/4, 62 edges", "dt x0.25", "62 edges, dt/2")
+FINEST = "dt/4, 62 edges"
+LAST = 4                       # rows of this priority run after the verdicts
 
 CSV_COLUMNS = (
     "row", "group", "setting", "status", "seeds", "cpu_per_sim_s", "wall_per_sim_s",
@@ -400,13 +404,15 @@ def refused(row: Row) -> str | None:
 
 def plan(rows, seeds, steps, digest, verdicts, verdict_seeds, verdict_rows=None):
     """(sort key, kind, row, seed, gamma, config) for every task, cheapest-first by priority:
-    by row priority, then seeds in blocks of four, then the row order; verdicts last."""
+    by row priority, then seeds in blocks of four, then the row order; verdicts last, then the
+    rows of priority `LAST` and above."""
     tasks = []
     for i, row in enumerate(rows):
-        tasks.append(((row.priority, -1, i), "relax", row, None, None,
+        rank = row.priority if row.priority < LAST else 1000 + row.priority   # after verdicts
+        tasks.append(((rank, -1, i), "relax", row, None, None,
                       task_config(row, "relax", None, digest, steps)))
         for seed in seeds:
-            tasks.append(((row.priority, seed // 4, i, seed), "trade", row, seed, None,
+            tasks.append(((rank, seed // 4, i, seed), "trade", row, seed, None,
                           task_config(row, "trade", seed, digest, steps)))
     if verdicts:
         vrows = verdict_rows if verdict_rows is not None else [
@@ -580,9 +586,9 @@ def summarise(records, seeds=None, steps=STEPS, digest=None):
 
 
 def convergence_table(curve_by_row) -> list[dict]:
-    """Each convergence row against the reference and against dt/4, 82 edges."""
+    """Each convergence row against the reference and against the finest (`FINEST`)."""
     out = []
-    fine = curve_by_row.get("dt/4, 82 edges", np.empty((0, 0)))
+    fine = curve_by_row.get(FINEST, np.empty((0, 0)))
     ref = curve_by_row.get(REFERENCE, np.empty((0, 0)))
     for name in CONVERGENCE:
         c = curve_by_row.get(name)
@@ -590,7 +596,7 @@ def convergence_table(curve_by_row) -> list[dict]:
             continue
         out.append({"row": name, "seeds": len(c),
                     "vs_reference": curve_distance(c, ref) if name != REFERENCE else None,
-                    "vs_finest": curve_distance(c, fine) if name != "dt/4, 82 edges" else None})
+                    "vs_finest": curve_distance(c, fine) if name != FINEST else None})
     return out
 
 
@@ -640,7 +646,7 @@ def markdown(table, conv, header: str) -> str:
     if conv:
         lines += ["", "Convergence (mean |dT_c| over the run between seed means; in brackets the "
                   "sampling floor, the mean standard error of that difference):", "",
-                  "| row | seeds | vs reference (dt/2) | vs dt/4, 82 edges |",
+                  f"| row | seeds | vs reference (dt/2) | vs {FINEST} |",
                   "| --- | --- | --- | --- |"]
         for c in conv:
             a = c["vs_reference"]
