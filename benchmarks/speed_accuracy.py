@@ -116,7 +116,7 @@ class Row:
 # vertex contact. Rows that would exceed it run at dt / 2 (a model row is compared with the
 # reference at dt / 2 anyway).
 ROWS = [
-    Row("reference", "reference", {"dt_factor": 0.5}, priority=0, verdict_priority=2,
+    Row("reference", "reference", {"dt_factor": 0.5}, priority=0, verdict_priority=3,
         note="paper at dt / 2: the reference"),
     Row("dt/4, 62 edges", "reference", {"dt_factor": 0.25, "n_edges": 62}, priority=0,
         note="the convergence check (62 edges: the finest mesh without self-contact, below)"),
@@ -124,7 +124,7 @@ ROWS = [
     Row("dt x0.25", "numerical", {"dt_factor": 0.25}, priority=1),
     Row("dt x1.1", "numerical", {"dt_factor": 1.1}, priority=1, note="largest dt below the bound"),
     Row("dt x2", "numerical", {"dt_factor": 2.0}, priority=1, note="refused: beyond the bound"),
-    Row("dt x2 beyond bound", "numerical", {"dt_factor": 2.0}, beyond_bound=True, priority=2),
+    Row("dt x2 beyond bound", "numerical", {"dt_factor": 2.0}, beyond_bound=True, priority=3),
     Row("20 edges, dt/2", "numerical", {"n_edges": 20, "dt_factor": 0.5}, priority=1),
     Row("62 edges, dt/2", "numerical", {"n_edges": 62, "dt_factor": 0.5}, priority=1),
     Row("20 edges, dt x0.85", "numerical", {"n_edges": 20, "dt_factor": 0.85}, priority=1),
@@ -133,11 +133,11 @@ ROWS = [
              "which keeps self-contact out only while 2 l0 > 2 h_eff (n_edges < 64)"),
     Row("lagged", "numerical", {"integrator": "implicit-lagged"}, priority=1),
     Row("uniform noise", "numerical", {"noise_distribution": "uniform"}, priority=1),
-    Row("sweeps 1", "numerical", {"integrator": "implicit-sweeps", "sweeps": 1}, priority=2),
-    Row("sweeps 4", "numerical", {"integrator": "implicit-sweeps", "sweeps": 4}, priority=2),
-    Row("CG 1e-4", "numerical", {"solver_tol": 1e-4}, priority=2),
-    Row("CG 1e-6", "numerical", {"solver_tol": 1e-6}, priority=2),
-    Row("CG 1e-10", "numerical", {"solver_tol": 1e-10}, priority=2),
+    Row("sweeps 1", "numerical", {"integrator": "implicit-sweeps", "sweeps": 1}, priority=3),
+    Row("sweeps 4", "numerical", {"integrator": "implicit-sweeps", "sweeps": 4}, priority=3),
+    Row("CG 1e-4", "numerical", {"solver_tol": 1e-4}, priority=3),
+    Row("CG 1e-6", "numerical", {"solver_tol": 1e-6}, priority=3),
+    Row("CG 1e-10", "numerical", {"solver_tol": 1e-10}, priority=3),
     Row("lagged + uniform", "candidate", {"integrator": "implicit-lagged",
                                           "noise_distribution": "uniform"},
         priority=1, verdict_priority=1),
@@ -146,17 +146,17 @@ ROWS = [
          "noise_distribution": "uniform"}, priority=1, verdict_priority=1),
     Row("20 edges x2 + lagged + uniform", "candidate",
         {"n_edges": 20, "dt_factor": 2.0, "integrator": "implicit-lagged",
-         "noise_distribution": "uniform"}, beyond_bound=True, priority=2, verdict_priority=3),
-    Row("fast preset", "candidate", {}, base="fast", priority=2, verdict_priority=3),
+         "noise_distribution": "uniform"}, beyond_bound=True, priority=3, verdict_priority=2),
+    Row("fast preset", "candidate", {}, base="fast", priority=3, verdict_priority=2),
     Row("segment contact, dt/2", "model", {"contact_model": "segment", "dt_factor": 0.5},
-        priority=3),
-    Row("no link contact", "model", {"contact_model": "none"}, priority=3),
-    Row("end rule split", "model", {"end_force": "split"}, priority=3),
-    Row("twist", "model", {"twist": True}, priority=3),
-    Row("vertex contact, dt/2", "model", {"vertex_contact": True, "dt_factor": 0.5}, priority=3),
-    Row("projection walls", "model", {}, scene={"walls": "projection"}, priority=3),
-    Row("no friction", "model", {"friction": False}, priority=3),
-    Row("curvature bending", "model", {"bending": "curvature"}, priority=3),
+        priority=2),
+    Row("no link contact", "model", {"contact_model": "none"}, priority=2),
+    Row("end rule split", "model", {"end_force": "split"}, priority=2),
+    Row("twist", "model", {"twist": True}, priority=2),
+    Row("vertex contact, dt/2", "model", {"vertex_contact": True, "dt_factor": 0.5}, priority=2),
+    Row("projection walls", "model", {}, scene={"walls": "projection"}, priority=2),
+    Row("no friction", "model", {"friction": False}, priority=2),
+    Row("curvature bending", "model", {"bending": "curvature"}, priority=2),
 ]
 ROW_BY_NAME = {r.name: r for r in ROWS}
 REFERENCE, PAPER = "reference", "paper"
@@ -643,6 +643,7 @@ def markdown(table, conv, header: str) -> str:
             f"{_fmt(r['dtc_mean_abs'])} ({_fmt(r['dtc_floor'])}) | "
             f"{_fmt(r['pass_through_per_worm_s'], 3)} | {_sci(r['energy_rise'])} | {tce} | "
             f"{r['status']}{'; ' + str(r['substepped_steps']) + ' substepped' if r['substepped_steps'] else ''} |")
+    lines += ["", target_text(table)]
     if conv:
         lines += ["", "Convergence (mean |dT_c| over the run between seed means; in brackets the "
                   "sampling floor, the mean standard error of that difference):", "",
@@ -655,6 +656,27 @@ def markdown(table, conv, header: str) -> str:
                          f"{'-' if a is None else f'{_fmt(a[0])} ({_fmt(a[1])})'} | "
                          f"{'-' if b is None else f'{_fmt(b[0])} ({_fmt(b[1])})'} |")
     return "\n".join(lines) + "\n"
+
+
+def target_text(table) -> str:
+    """Which rows meet the issue's target: >= 10x paper per simulated second, mean |dT_c| <=
+    0.2 and the paper's verdicts (rows without verdict runs cannot be named)."""
+    by = {r["row"]: r for r in table}
+    paper = by.get(PAPER)
+    fast_enough = [r for r in table if r["group"] != "model"
+                   and np.isfinite(r["speedup_vs_paper"]) and r["speedup_vs_paper"] >= 10]
+    close = [r for r in fast_enough if np.isfinite(r["dtc_mean_abs"]) and r["dtc_mean_abs"] <= 0.2]
+    same = [r for r in close if paper and paper["verdicts"] and r["verdicts"] == paper["verdicts"]]
+    best = max((r for r in table if r["group"] != "model" and np.isfinite(r["speedup_vs_paper"])
+                and r["status"] == "ok"), key=lambda r: r["speedup_vs_paper"], default=None)
+    text = (f"Target (>= 10x paper, mean |dT_c| <= 0.2, the paper's verdicts): "
+            f"{len(fast_enough)} rows >= 10x, {len(close)} of them within 0.2, "
+            f"{len(same)} with the paper's verdicts"
+            + (f" ({', '.join(r['row'] for r in same)})" if same else "") + ".")
+    if best is not None:
+        text += (f" Fastest stable row: {best['row']}, x{best['speedup_vs_paper']:.2f}, "
+                 f"mean |dT_c| {_fmt(best['dtc_mean_abs'])}.")
+    return text
 
 
 def pareto_plot(table, path: Path, title: str) -> None:

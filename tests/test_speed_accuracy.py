@@ -48,7 +48,7 @@ def test_measures_of_a_row_against_the_reference(run):
     # dt / 2 takes twice the steps: more CPU per simulated second than paper
     assert float(ref["cpu_per_sim_s"]) > float(paper["cpu_per_sim_s"]) > 0.0
     assert float(paper["pass_through_per_worm_s"]) >= 0.0
-    assert 0.0 <= float(paper["energy_rise"]) < 1e-3   # the relaxation loses energy
+    assert 0.0 <= float(paper["energy_rise"]) < 1e-6   # the relaxation only loses energy
 
 
 def test_dt_beyond_the_bound_is_reported_refused(run):
