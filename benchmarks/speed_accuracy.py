@@ -694,6 +694,8 @@ def pareto_plot(table, path: Path, title: str) -> None:
             continue
         c, m = style.get(r["group"], ("0.5", "x"))
         ax.scatter(x, y, color=c, marker=m, s=40, zorder=3)
+        if np.isfinite(r["dtc_floor"]):     # the sampling floor of the row's error
+            ax.errorbar(x, y, yerr=r["dtc_floor"], color=c, alpha=0.25, lw=1, capsize=0)
         ax.annotate(r["row"], (x, y), fontsize=6.5, xytext=(3, 3), textcoords="offset points")
         if np.isfinite(r["dtc_floor"]):
             floors.append(r["dtc_floor"])
@@ -706,7 +708,7 @@ def pareto_plot(table, path: Path, title: str) -> None:
                    label="sampling floor (median)")
     ax.set_xscale("log")
     ax.set_xlabel("CPU seconds per simulated second (8 worms)")
-    ax.set_ylabel("mean |T_c(t) - T_c,ref(t)| (seed means)")
+    ax.set_ylabel("mean |T_c(t) - T_c,ref(t)| (seed means; bars: sampling floor)")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
@@ -726,7 +728,8 @@ def report(out: Path, digest: str, seeds=None, steps=STEPS, quiet=False) -> dict
               f"{len(records)} results, {when[0] if when else '-'} to {when[-1] if when else '-'}"
               f" UTC; host {platform.node()}, {os.cpu_count()} cores, load average "
               f"{min(loads) if loads else 0:.1f}-{max(loads) if loads else 0:.1f}; "
-              f"{steps} paper-slow steps of 8 worms at gamma = 2 per seed.")
+              f"{steps} paper-slow steps of 8 worms at gamma = 2 per seed; stepping CPU "
+              f"{sum(r['result'].get('cpu_s', 0.0) for r in records):.0f} s in all.")
     out.mkdir(parents=True, exist_ok=True)
     paths = {"csv": out / "speed_accuracy.csv", "md": out / "speed_accuracy.md",
              "png": out / "speed_accuracy_pareto.png"}
