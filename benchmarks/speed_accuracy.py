@@ -536,7 +536,9 @@ def summarise(records, seeds=None, steps=STEPS, digest=None):
         good = ok[row.name]
         res = [r["result"] for r in trades]
         status = "ok"
-        if res and all(r["status"] == "refused" for r in res):
+        if not res:
+            status = "not measured"
+        elif all(r["status"] == "refused" for r in res):
             status = "refused"
         elif any(r["status"] == "unstable" for r in res):
             status = f"unstable in {sum(r['status'] == 'unstable' for r in res)} of {len(res)}"
@@ -629,7 +631,10 @@ def markdown(table, conv, header: str) -> str:
              "mean \\|dT_c\\| (floor) | pass-through / worm / s | energy rise | "
              "T_c^e gamma 0.125 / 1 | status |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    missing = [r["row"] for r in table if r["status"] == "not measured"]
     for r in table:
+        if r["status"] == "not measured":
+            continue
         if r["status"] == "refused":
             lines.append(f"| {r['row']} | {r['group']} | - | - | - | - | - | - | - | - | - | "
                          f"refused (dt beyond the stability bound) |")
@@ -643,6 +648,8 @@ def markdown(table, conv, header: str) -> str:
             f"{_fmt(r['dtc_mean_abs'])} ({_fmt(r['dtc_floor'])}) | "
             f"{_fmt(r['pass_through_per_worm_s'], 3)} | {_sci(r['energy_rise'])} | {tce} | "
             f"{r['status']}{'; ' + str(r['substepped_steps']) + ' substepped' if r['substepped_steps'] else ''} |")
+    if missing:
+        lines += ["", "Not measured yet (8-worm runs): " + ", ".join(missing) + "."]
     lines += ["", target_text(table)]
     if conv:
         lines += ["", "Convergence (mean |dT_c| over the run between seed means; in brackets the "
@@ -717,9 +724,10 @@ def pareto_plot(table, path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def report(out: Path, digest: str, seeds=None, steps=STEPS, quiet=False) -> dict:
-    """Write OUT/speed_accuracy.csv, .md and _pareto.png from the cached results."""
-    records, used = load_records(out, digest)
+def report(out: Path, digest: str, seeds=None, steps=STEPS, quiet=False, code=None) -> dict:
+    """Write OUT/speed_accuracy.csv, .md and _pareto.png from the cached results (of the code
+    digest ``code`` if given)."""
+    records, used = load_records(out, code or digest)
     table, curve_by_row, _ = summarise(records, seeds, steps, digest if used == digest else None)
     conv = convergence_table(curve_by_row)
     loads = [r["load"][0] for r in records if r.get("load")]
@@ -766,6 +774,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="a small budget: 2 seeds, 2000 steps, rows paper and lagged, no verdicts")
     ap.add_argument("--report-only", action="store_true", dest="report_only",
                     help="no runs: write the CSV, Markdown and plot from the cache")
+    ap.add_argument("--code", default=None,
+                    help="report the results of this code digest (default: the current code's, "
+                         "else the newest in the cache)")
     ap.add_argument("--list", action="store_true", help="list the rows and exit")
     ap.add_argument("--no-progress", action="store_true", dest="no_progress")
 
@@ -789,7 +800,7 @@ def run_from_args(args) -> int:
         tasks = plan(rows, seeds, steps, digest, verdicts, parse_seeds(args.verdict_seeds),
                      vrows)
         run_tasks(tasks, out, progress=not args.no_progress)
-    report(out, digest, steps=steps)
+    report(out, digest, steps=steps, code=args.code)
     return 0
 
 

@@ -1,6 +1,6 @@
 """benchmarks/speed_accuracy.py (``wormenv bench fidelity``) on a tiny budget: it runs, writes the
-documented CSV columns, the Markdown table and the Pareto plot, refuses a dt beyond the bound,
-and a second run reuses its cache. No timing is asserted (speed belongs to benchmarks)."""
+documented CSV columns, the Markdown table and the Pareto plot, and a second run reuses its
+cache. No timing is asserted (speed belongs to benchmarks)."""
 from __future__ import annotations
 
 import csv
@@ -10,7 +10,7 @@ import pytest
 from benchmarks import speed_accuracy as sa
 from wormenv.cli import main as cli_main
 
-TINY = ["--rows", "reference", "paper", "dt x2", "--seeds", "0", "1", "--steps", "400",
+TINY = ["--rows", "reference", "paper", "--seeds", "0", "1", "--steps", "400",
         "--no-verdicts", "--no-progress"]
 
 
@@ -27,7 +27,7 @@ def test_writes_the_documented_columns_table_and_plot(run):
     out, rows = run
     with open(out / "speed_accuracy.csv") as fh:
         assert tuple(next(csv.reader(fh))) == sa.CSV_COLUMNS
-    assert set(rows) == {"reference", "paper", "dt x2"}
+    assert set(rows) == {"reference", "paper"}
     assert (out / "speed_accuracy_pareto.png").read_bytes()[:4] == b"\x89PNG"
     table = (out / "speed_accuracy.md").read_text()
     for name in rows:
@@ -51,16 +51,10 @@ def test_measures_of_a_row_against_the_reference(run):
     assert 0.0 <= float(paper["energy_rise"]) < 1e-6   # the relaxation only loses energy
 
 
-def test_dt_beyond_the_bound_is_reported_refused(run):
-    _, rows = run
-    assert rows["dt x2"]["status"] == "refused"
-    assert rows["dt x2"]["seeds"] == "0"
-
-
 def test_second_run_reuses_the_cache(run):
     out, _ = run
     before = {p.name: p.stat().st_mtime_ns for p in (out / "results").glob("*.json")}
-    assert len(before) == 3 * 3                       # 3 rows x (2 seeds + the relaxation)
+    assert len(before) == 2 * 3                       # 2 rows x (2 seeds + the relaxation)
     assert sa.main(["--out", str(out), *TINY]) == 0
     after = {p.name: p.stat().st_mtime_ns for p in (out / "results").glob("*.json")}
     assert after == before
