@@ -47,9 +47,10 @@ done. An interrupted run continues where it stopped; more seeds or rows add to t
 The report reads the results of the current code digest (or, if there are none, of the newest
 digest present, and says so).
 
-Rows beyond the stability bound (`wormenv.sim.integrator.stability_bound`) are refused by the
-simulator; the rows marked ``beyond bound`` run with that check lifted (``Fidelity.substeps``
-still retries steps that fail), to show what happens there.
+A dt beyond the stability bound (`wormenv.sim.integrator.stability_bound`) was refused by the
+simulator until the adaptive step control, which takes it in pieces (`wormenv.sim.adaptive`);
+the rows marked ``beyond bound`` lift that refusal where it still exists (a no-op since), and a
+row the simulator refuses is reported ``refused``.
 """
 from __future__ import annotations
 
