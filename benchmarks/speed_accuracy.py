@@ -68,6 +68,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wormenv.sim.fidelity import FIDELITY_PRESETS
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "out" / "speed_accuracy"
 #: bump when a measure's definition changes (invalidates the cache)
@@ -116,6 +118,10 @@ class Row:
 # link pair grows like l0^2, its mass like l0), <= 0.6 with segment contact, <= 0.75 with
 # vertex contact. Rows that would exceed it run at dt / 2 (a model row is compared with the
 # reference at dt / 2 anyway).
+# model rows flip what the paper preset has, so they stay differences when the preset changes
+_PAPER = FIDELITY_PRESETS["paper"]
+_OTHER_WALLS = "soft" if getattr(_PAPER, "walls", "soft") == "projection" else "projection"
+
 ROWS = [
     Row("reference", "reference", {"dt_factor": 0.5}, priority=0, verdict_priority=3,
         note="paper at dt / 2: the reference"),
@@ -153,9 +159,10 @@ ROWS = [
         priority=2),
     Row("no link contact", "model", {"contact_model": "none"}, priority=2),
     Row("end rule split", "model", {"end_force": "split"}, priority=2),
-    Row("twist", "model", {"twist": True}, priority=2),
+    Row(f"twist {'off' if _PAPER.twist else 'on'}", "model", {"twist": not _PAPER.twist},
+        priority=2),
     Row("vertex contact, dt/2", "model", {"vertex_contact": True, "dt_factor": 0.5}, priority=2),
-    Row("projection walls", "model", {}, scene={"walls": "projection"}, priority=2),
+    Row(f"{_OTHER_WALLS} walls", "model", {"walls": _OTHER_WALLS}, priority=2),
     Row("no friction", "model", {"friction": False}, priority=2),
     Row("curvature bending", "model", {"bending": "curvature"}, priority=2),
 ]
