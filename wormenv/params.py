@@ -292,10 +292,11 @@ def _paper_fast() -> Params:
 
 # Fig. S10's 30- and 100-worm runs (squares, stars) move at v = 160 mm/s with alpha = 8.4 /s
 # (supplement sec. 2.5); their q is in no file of the authors. `benchmarks.calibrate_speed`
-# measured v(q) in the 30-worm dish (paper fidelity, gamma = 1, alpha t = 100, 2-3 seeds each,
-# 2026-12-18): 122 / 145 / 155 / 170 / 179 mm/s at q = 28 / 36 / 40.7 / 44 / 52 uN; the
-# least-squares line through them reaches 160 mm/s at q = 42.5 uN.
-S10_HEAD_FORCE = 42.5
+# measured v(q) in the 30-worm dish (paper fidelity as the authors' model, gamma = 1,
+# alpha t = 100, seeds 0 and 1, 2026-12-18 21:39 UTC): 142.8 / 160.3 +- 1.4 / 171.8 mm/s at
+# q = 36 / 44 / 52 uN, so q = 44 uN gives the 160 mm/s. (With the paper preset before it took
+# the authors' twist and walls the same curve gave 42.5 uN.)
+S10_HEAD_FORCE = 44.0
 
 
 def _paper_s10() -> Params:
