@@ -68,3 +68,23 @@ def test_bad_selection_names_the_choices(capsys):
     with pytest.raises(ValueError, match="seeds must be"):
         sa.parse_seeds(["-1"])
     assert sa.parse_seeds(["0..2", "5,7"]) == [0, 1, 2, 5, 7]
+
+
+def test_console_script_runs_outside_the_checkout(tmp_path):
+    """The installed ``wormenv`` script, started from a folder that is not the checkout: every
+    subcommand's parser is built (``bench`` imports benchmarks/), so a ``benchmarks`` package
+    found elsewhere on the path (torchrl 0.15 installs one into site-packages) broke them all."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("wormenv")
+    exe = str(script) if script.is_file() else shutil.which("wormenv")
+    if exe is None:
+        pytest.skip("the wormenv console script is not installed in this environment")
+    for argv in (["sweep", "--help"], ["bench", "fidelity", "--help"]):
+        done = subprocess.run([exe, *argv], cwd=tmp_path, capture_output=True, text=True,
+                              timeout=120)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert "usage:" in done.stdout

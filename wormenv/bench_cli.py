@@ -13,18 +13,29 @@ from pathlib import Path
 
 
 def _benchmark(name: str):
-    """``benchmarks.<name>`` from the checkout this package runs from."""
-    try:
-        return importlib.import_module(f"benchmarks.{name}")
-    except ModuleNotFoundError as exc:
-        if exc.name not in ("benchmarks", f"benchmarks.{name}"):
-            raise
+    """``benchmarks.<name>`` from the checkout this package runs from.
+
+    The name ``benchmarks`` is not ours alone: torchrl 0.15 installs a top-level ``benchmarks``
+    namespace folder into site-packages, which wins whenever the checkout is not first on
+    ``sys.path`` (the ``wormenv`` console script run from any folder). So the module is taken
+    from the checkout next to this package, and a foreign ``benchmarks`` is set aside first.
+    """
     root = Path(__file__).resolve().parents[1]
-    if not (root / "benchmarks" / f"{name}.py").is_file():
+    ours = root / "benchmarks"
+    if not (ours / f"{name}.py").is_file():
         raise ValueError(f"wormenv bench needs a source checkout: benchmarks/{name}.py is not "
                          f"installed with the package (looked in {root})")
-    sys.path.insert(0, str(root))
-    return importlib.import_module(f"benchmarks.{name}")
+    loaded = sys.modules.get("benchmarks")
+    if loaded is not None and str(ours) not in [str(Path(p).resolve())
+                                                for p in getattr(loaded, "__path__", [])]:
+        for key in [k for k in sys.modules if k == "benchmarks" or k.startswith("benchmarks.")]:
+            del sys.modules[key]
+    if str(root) not in sys.path[:1]:
+        sys.path.insert(0, str(root))
+    module = importlib.import_module(f"benchmarks.{name}")
+    if Path(module.__file__).resolve().parent != ours:
+        raise ValueError(f"benchmarks.{name} resolved to {module.__file__}, not to {ours}")
+    return module
 
 
 def _refusal(message: str):
