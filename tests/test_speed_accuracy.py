@@ -88,3 +88,6 @@ def test_console_script_runs_outside_the_checkout(tmp_path):
                               timeout=120)
         assert done.returncode == 0, done.stderr[-2000:]
         assert "usage:" in done.stdout
+    done = subprocess.run([sys.executable, "-m", "wormenv", "sweep", "--help"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and "usage: wormenv sweep" in done.stdout, done.stderr[-2000:]
