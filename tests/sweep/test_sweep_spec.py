@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from wormenv.cli import main
@@ -163,3 +164,34 @@ def test_a_blow_up_is_a_finished_point_with_a_flag(tmp_path):
     assert isinstance(m["unstable"], str) and "step" in m["unstable"]
     assert m["head_speed"] is None and len(m["series"]["alpha_t"]) == 1
     assert m["alpha_t_end"] < 1
+
+
+def test_a_run_reports_its_spacing_and_loop_number(tmp_path, monkeypatch):
+    # eq. 17's l = <l_0> over alpha t in [50, 100] and R = v / (alpha l) (eq. 15); the window
+    # is moved to the start so that a short run has one, and l is checked against
+    # tangle_spacing of the recorded frames, R against its definition
+    import wormenv.sweep.tasks as tasks
+    from wormenv.sim import Simulator
+    from wormenv.topology import tangle_spacing
+
+    monkeypatch.setattr(tasks, "SPACING_WINDOW", (0.0, 1.0))
+    spec = parse_spec({"kind": "simulate", "fixed": {"fidelity": "fast", "t_alpha": 2,
+                                                      "sample_alpha_t": 0.25,
+                                                      "measures": ["tc_t", "head_speed"]}})
+    run_sweep(spec, tmp_path, serial=True, progress=False)
+    (result,) = SweepDir(tmp_path).results()
+    m = result["measures"]
+    alpha_t = np.asarray(m["series"]["alpha_t"])
+    spacing = np.asarray(m["series"]["spacing"])
+    assert spacing.shape == alpha_t.shape and np.all(spacing > 0)
+    sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=0, fidelity="fast")
+    assert spacing[0] == pytest.approx(tangle_spacing(sim.positions), rel=1e-12)
+    assert m["spacing"] == pytest.approx(spacing[alpha_t <= 1.0].mean(), rel=1e-12)
+    assert m["loop_number"] == pytest.approx(m["head_speed"] / (m["alpha"] * m["spacing"]),
+                                             rel=1e-12)
+    monkeypatch.setattr(tasks, "SPACING_WINDOW", (50.0, 100.0))    # a run too short for it
+    run_sweep(parse_spec({"kind": "simulate", "fixed": {"fidelity": "fast", "t_alpha": 1,
+                                                        "measures": ["head_speed"]}}),
+              tmp_path / "short", serial=True, progress=False)
+    (short,) = SweepDir(tmp_path / "short").results()
+    assert short["measures"]["spacing"] is None and short["measures"]["loop_number"] is None

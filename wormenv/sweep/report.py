@@ -21,9 +21,11 @@ from wormenv.sweep.runner import SweepDir, atomic_write_bytes
 
 #: The measures whose spread over seeds the Markdown table shows, per kind (prefixes for the RL
 #: kinds, whose policy names depend on the gaits compared).
-SIMULATE_SUMMARY = ("tc_e", "tf", "head_speed", "final_total_contact_link")
+SIMULATE_SUMMARY = ("tc_e", "tf", "head_speed", "spacing", "loop_number",
+                    "final_total_contact_link")
 RL_PREFIXES = ("return_", "advantage_vs_")
 MEASURE_TITLES = {"tc_e": "T_c^e", "tf": "T_f(alpha t=200)", "head_speed": "head speed mm/s",
+                  "spacing": "l mm (alpha t 50-100)", "loop_number": "R = v/(alpha l)",
                   "final_total_contact_link": "T_c end"}
 
 

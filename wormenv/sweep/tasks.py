@@ -28,6 +28,8 @@ KINDS = ("simulate", "train", "evaluate")
 
 #: Measures the simulate kind can record (``measures:`` in the sweep file).
 SIMULATE_MEASURES = ("tc_t", "tc_e", "tf", "head_speed")
+# alpha t over which a run's tangle spacing l = <l_0> is averaged (eq. 17, as Fig. S10 places runs)
+SPACING_WINDOW = (50.0, 100.0)
 #: Frames per chunk of a simulate run: a blow-up loses at most one chunk of recorded frames.
 CHUNK_FRAMES = 20
 
@@ -156,7 +158,8 @@ class SimulateTask:
         from wormenv.errors import SimulationUnstable
         from wormenv.sim import Simulator
         from wormenv.sim.trajectory import Trajectory
-        from wormenv.topology import equilibrium_contact_link, tangle_stats
+        from wormenv.params import loop_number
+        from wormenv.topology import equilibrium_contact_link, tangle_spacing, tangle_stats
 
         t0 = time.perf_counter()
         ic = _random_ic(c["ic"]) if c["ic"].startswith("random:") else c["ic"]
@@ -182,13 +185,19 @@ class SimulateTask:
         stats = [tangle_stats(f, c["tc_radius"], distance=c["tc_distance"]) for f in frames]
         tc = np.array([s.total_contact_link for s in stats])
         tf = np.array([s.tangled_fraction for s in stats])
+        spacing = np.array([tangle_spacing(f) for f in frames])          # l_0(t), eq. 17
         m = {"n_worms": int(sim.n_worms), "gamma": float(sim.params.drive.gamma),
              "alpha": float(alpha), "dt": float(sim.dt), "steps": int(sim.steps),
              "alpha_t_end": float(alpha_t[-1]), "unstable": unstable,
              "final_total_contact_link": float(tc[-1]), "final_tangled_fraction": float(tf[-1])}
         if "tc_t" in c["measures"]:
             m["series"] = {"alpha_t": alpha_t.tolist(), "total_contact_link": tc.tolist(),
-                           "tangled_fraction": tf.tolist()}
+                           "tangled_fraction": tf.tolist(), "spacing": spacing.tolist()}
+        # l = <l_0> over alpha t in [50, 100] (eq. 17; sec. 3's placing of runs on the
+        # (gamma, R) diagram); None for a run that ends before the window.
+        lo, hi = SPACING_WINDOW
+        window = (alpha_t >= lo) & (alpha_t <= hi)
+        m["spacing"] = float(spacing[window].mean()) if window.any() else None
         t_eq = c["equilibrium_alpha_t"]
         if "tc_e" in c["measures"]:
             try:                                                         # eq. 18
@@ -205,6 +214,8 @@ class SimulateTask:
         if "head_speed" in c["measures"]:
             m["head_speed"] = (_finite_or_none(traj.mean_head_speed())
                                if traj is not None and len(traj) > 1 else None)
+            m["loop_number"] = (_finite_or_none(loop_number(m["head_speed"], alpha, m["spacing"]))
+                                if m["head_speed"] and m["spacing"] else None)   # R, eq. 15
         files = {}
         if c["save_npz"] and traj is not None:
             path = traj.save(Path(workdir) / "trajectory.npz")
