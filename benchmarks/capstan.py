@@ -66,6 +66,8 @@ TURNS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
 FIDELITIES = ("paper", "fast", "accurate")
 SWEEP_TURNS = (1.0, 3.0)             # the force sweep: F / v at these n ...
 SWEEP_FORCES = (0.5, 1.0, 2.0, 4.0)  # ... and these multiples of q
+BACK_TURNS = (1.0, 2.0, 3.0)             # the back-tension check: F_out at these n ...
+BACK_LOADS = (0.25, 0.5, 1.0, 2.0)   # ... with these multiples of q on the tail
 RADIUS = 1.25      # mm, helix radius about the held worm's axis (link midpoints at ~1.17 mm)
 PITCH = 2.5        # mm per turn: successive turns 2.5 mm apart, beyond the 1.25 mm contact range
 HEAD_LEAD = 3.0    # mm of straight worm beyond the coil, where the pull acts
@@ -127,7 +129,8 @@ def wound_pair(n_turns: float, worm, radius: float = RADIUS, pitch: float = PITC
             wound[k, 1] -= depth
     held = np.zeros((n, 3))
     held[:, 0] = np.linspace(-L / 2.0, L / 2.0, n)
-    info = {"radius": radius, "pitch": pitch, "phi_end": phi_end, "tail_lead": tail_lead}
+    info = {"radius": radius, "pitch": pitch, "phi_end": phi_end, "tail_lead": tail_lead,
+            "tail_dir": -tangent(0.0)}
     return np.stack([held, wound]), tangent(phi_end), info
 
 
@@ -139,10 +142,16 @@ def _fidelity(name: str, friction: bool = True, dt_factor: float = 1.0):
 
 
 class HeldPull:
-    """A `Simulator` of `wound_pair` with worm 0 held and worm 1's head pulled with ``force``."""
+    """A `Simulator` of `wound_pair` with worm 0 held and worm 1's head pulled with ``force``.
+
+    ``back`` (uN) is a back tension: a constant force on worm 1's tail vertex along its lead,
+    away from the coil -- the load on the slack side of a capstan. Only heads take commands, so
+    it is applied as the impulse back dt added to the tail's momentum after every step (through
+    `Simulator.current`); over the steps it is exactly a force ``back``."""
 
     def __init__(self, n_turns: float, force: float, fidelity: str = "paper",
-                 friction: bool = True, dt_factor: float = 1.0, preset_name: str = PRESET):
+                 friction: bool = True, dt_factor: float = 1.0, preset_name: str = PRESET,
+                 back: float = 0.0):
         self.params = preset(preset_name)
         x, self.pull_dir, self.helix = wound_pair(n_turns, self.params.worm)
         ic = InitialCondition(x, None, f"capstan_n{n_turns:g}")
@@ -150,6 +159,7 @@ class HeldPull:
                              fidelity=_fidelity(fidelity, friction, dt_factor), seed=0)
         sim = self.sim
         self.n_turns, self.force = float(n_turns), float(force)
+        self._kick = float(back) * sim.dt / float(sim.mass[0]) * self.helix["tail_dir"]
         self._x0 = sim.current("x")[0].copy()
         self._hold_fields = [f for f in ("twist_angle", "twist_rate", "twist_acceleration")
                              if sim.current(f).ndim >= 2]
@@ -175,9 +185,12 @@ class HeldPull:
             s.current(f)[0] = self._twist0[f]
 
     def step(self, n: int = 1) -> None:
+        kick = self._kick.any()
         for _ in range(n):
             self.sim.step(1)
             self.hold()
+            if kick:
+                self.sim.current("v")[1, 0] += self._kick
 
     def head(self) -> float:
         """The pulled head's position along the pull, mm."""
@@ -220,7 +233,7 @@ class HeldPull:
 
 def pull(n_turns: float, force: float, fidelity: str = "paper", lengths: int = WINDOW,
          settle: float | None = None, t_max: float = T_MAX, every: int = RECORD_EVERY,
-         friction: bool = True, dt_factor: float = 1.0) -> dict:
+         friction: bool = True, dt_factor: float = 1.0, back: float = 0.0) -> dict:
     """One constant-force pull, summarised over a window of whole rest lengths of sliding.
 
     After ``settle`` seconds (None: ``SETTLE``, or ``SETTLE_FREE`` at n = 0, where only skin
@@ -232,7 +245,7 @@ def pull(n_turns: float, force: float, fidelity: str = "paper", lengths: int = W
     friction power is averaged over its steps; pairs, contact link, strain and the tension
     profile over the frames taken every ``every`` steps in it."""
     t0 = time.process_time()
-    rig = HeldPull(n_turns, force, fidelity, friction, dt_factor)
+    rig = HeldPull(n_turns, force, fidelity, friction, dt_factor, back=back)
     sim = rig.sim
     if settle is None:
         settle = SETTLE_FREE if n_turns == 0 else SETTLE
@@ -277,6 +290,7 @@ def pull(n_turns: float, force: float, fidelity: str = "paper", lengths: int = W
     return {
         "n_turns": float(n_turns), "force": float(force), "fidelity": fidelity,
         "friction": friction, "dt_factor": dt_factor, "lengths": lengths, "settle": settle,
+        "back": float(back),
         "complete": complete, "window_s": duration, "slide_mm": slide,
         "steps": sim.steps, "substepped": sim.substepped,
         "cpu_s": time.process_time() - t0,
@@ -325,7 +339,7 @@ class Cache:
 
 def pull_out(cache: Cache, n_turns: float, fidelity: str = "paper", v_star: float = V_STAR,
              lengths: int = WINDOW, friction: bool = True, dt_factor: float = 1.0,
-             tol: float = SPEED_TOL, max_runs: int = 5) -> dict:
+             tol: float = SPEED_TOL, max_runs: int = 5, back: float = 0.0) -> dict:
     """F_out(v*): runs at constant F from F = q, each next F by a secant step in (log F, log v)
     through the last two (the first step assumes F proportional to v), until a run slides
     within ``tol`` of v*; F_out is log F interpolated at log v* between the two runs nearest
@@ -337,29 +351,36 @@ def pull_out(cache: Cache, n_turns: float, fidelity: str = "paper", v_star: floa
     q = preset(PRESET).drive.force
     kw = dict(n_turns=float(n_turns), fidelity=fidelity, lengths=lengths, friction=friction,
               dt_factor=dt_factor)
-    done = [cache.run(force=q, **kw)]
+    if back:
+        kw["back"] = float(back)          # absent when 0, so the cache keys stay as they were
+    # the search runs on the excess pull g = F - back (= F without a back tension), which
+    # eq. 7 makes proportional to v; the capstan law would not, and the search does not care
+    done = [cache.run(force=q + back, **kw)]
+
+    def g(r):
+        return r["force"] - back
     while abs(done[-1]["speed"] / v_star - 1.0) > tol and len(done) < max_runs:
         a = done[-1]
         if len(done) == 1:
-            f = a["force"] * v_star / a["speed"]
+            g_new = g(a) * v_star / a["speed"]
         else:
             b = done[-2]
             slope = ((math.log(a["speed"]) - math.log(b["speed"]))
-                     / (math.log(a["force"]) - math.log(b["force"])))
-            slope = slope if 0.3 < slope < 3.0 else 1.0      # far from F ~ v: plain scaling
-            f = math.exp(math.log(a["force"]) + (math.log(v_star) - math.log(a["speed"])) / slope)
-        f = float(f"{float(np.clip(f, 0.02 * q, 8.0 * q)):.4g}")
+                     / (math.log(g(a)) - math.log(g(b))))
+            slope = slope if 0.3 < slope < 3.0 else 1.0      # far from g ~ v: plain scaling
+            g_new = math.exp(math.log(g(a)) + (math.log(v_star) - math.log(a["speed"])) / slope)
+        f = back + float(f"{float(np.clip(g_new, 0.02 * q, 8.0 * q)):.4g}")
         if any(r["force"] == f for r in done):
             break
         done.append(cache.run(force=f, **kw))
     near = sorted(done, key=lambda r: abs(math.log(r["speed"] / v_star)))
     b = near[0]
-    f_out = b["force"] * v_star / b["speed"]
+    f_out = back + g(b) * v_star / b["speed"]
     if len(near) > 1 and abs(math.log(near[1]["speed"] / b["speed"])) > 1e-9:
         a = near[1]
         la, lb = math.log(a["speed"]), math.log(b["speed"])
         w = (math.log(v_star) - la) / (lb - la)
-        f_out = math.exp(math.log(a["force"]) + w * (math.log(b["force"]) - math.log(a["force"])))
+        f_out = back + math.exp(math.log(g(a)) + w * (math.log(g(b)) - math.log(g(a))))
     at_q = done[0]
     out = dict(b)
     # with friction off, P_f would be what eq. 7a *would* dissipate: not a force that acts
@@ -422,11 +443,13 @@ def table(rows, v_star=V_STAR) -> str:
     return "\n".join(lines)
 
 
-def plot(rows, tension_row, path) -> None:
+def plot(rows, tension_row, path, back_rows=()) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(9.5, 3.8), dpi=100)
+    ncol = 3 if back_rows else 2
+    fig, axes = plt.subplots(1, ncol, figsize=(4.6 * ncol, 3.8), dpi=90)
+    ax, bx = axes[0], axes[1]
     for fid, mk in (("paper", "o"), ("fast", "s"), ("accurate", "^")):
         rs = [r for r in rows if r["fidelity"] == fid and r["friction"] and r["dt_factor"] == 1
               and not r["unwound"]]
@@ -462,6 +485,27 @@ def plot(rows, tension_row, path) -> None:
         bx.set_ylabel("tension EA strain (uN)")
         bx.set_title(f"tension along the coil (paper, {V_STAR:g} mm/s)")
         bx.legend(fontsize=7)
+    if back_rows:
+        cx = axes[2]
+        paper = [r for r in rows if r["fidelity"] == "paper" and r["friction"]
+                 and r["dt_factor"] == 1 and not r["unwound"] and r["n_turns"] > 0]
+        coil = fit_laws([2 * math.pi * r["n_turns"] for r in paper], [r["f_out"] for r in paper])
+        for n, colour in zip(sorted({n for n, _, _ in back_rows}), ("C0", "C3", "C2")):
+            pts = sorted((tb, f) for m, tb, f in back_rows if m == n)
+            tb = np.array([p[0] for p in pts])
+            cx.plot(tb, [p[1] for p in pts], "o-", color=colour, label=f"n = {n:g}")
+            grid = np.linspace(0, tb.max(), 20)
+            cx.plot(grid, pts[0][1] + grid, ":", color=colour, lw=1)
+            cap = math.exp(coil["mu"] * 2 * math.pi * n)
+            cx.plot(grid[grid * cap <= 2.5 * max(p[1] for p in pts)],
+                    (grid * cap)[grid * cap <= 2.5 * max(p[1] for p in pts)], "--",
+                    color=colour, lw=1)
+        cx.plot([], [], "k:", lw=1, label="F_out(0) + T_b (viscous)")
+        cx.plot([], [], "k--", lw=1, label=f"T_b exp(mu theta), mu = {coil['mu']:.2f}")
+        cx.set_xlabel("back tension on the tail T_b (uN)")
+        cx.set_ylabel(f"F_out at {V_STAR:g} mm/s (uN)")
+        cx.set_title("a load on the slack end (paper)")
+        cx.legend(fontsize=7)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
@@ -479,6 +523,9 @@ def main(argv=None):
                     help="also paper with friction off and at dt / 2 (n = 1, 2)")
     ap.add_argument("--sweep", action="store_true",
                     help="also F / v at F = q/2 ... 4 q for n = 1, 3 (paper): viscous or not")
+    ap.add_argument("--back", action="store_true",
+                    help="also F_out with a back tension T_b = q/4 ... 2 q on the tail (paper, "
+                         "n = 1, 2, 3): capstan F_out / T_b fixed, or viscous F_out - T_b fixed")
     ap.add_argument("--quick", action="store_true",
                     help="paper, n = 0 1 2, windows of one rest length")
     ap.add_argument("--out", default="out/capstan/runs.json")
@@ -498,6 +545,7 @@ def main(argv=None):
     for fid, n, friction, dtf in tqdm(jobs, unit="n", desc="capstan", disable=args.no_progress):
         rows.append(pull_out(cache, n, fid, args.v_star, args.lengths, friction, dtf))
     lines = [table(rows, args.v_star), ""]
+    back_rows = []
     if args.sweep:
         q = preset(PRESET).drive.force
         lines += ["| n | F (uN) | v (mm/s) | F / v (g/s) | eq. 7a share of F | max strain |",
@@ -508,6 +556,27 @@ def main(argv=None):
                               friction=True, dt_factor=1.0)
                 lines.append(f"| {n:g} | {m * q:.1f} | {r['speed']:.3f} | {r['resistance']:.3f} "
                              f"| {r['friction_share']:.3f} | {r['max_strain']:.3f} |")
+        lines.append("")
+    if args.back:
+        q = preset(PRESET).drive.force
+        lines += [f"| n | T_b (uN) | F_out({args.v_star:g} mm/s) uN | F_out - T_b | F_out / T_b "
+                  f"| eq. 7a friction uN | contact pairs | max strain |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for n in BACK_TURNS:
+            base = [r for r in rows if r["fidelity"] == "paper" and r["friction"]
+                    and r["dt_factor"] == 1 and r["n_turns"] == n]
+            if base:
+                back_rows.append((n, 0.0, base[0]["f_out"]))
+            for m in tqdm(BACK_LOADS, desc=f"back n={n:g}", disable=args.no_progress):
+                r = pull_out(cache, n, "paper", args.v_star, args.lengths, back=m * q)
+                back_rows.append((n, m * q, r["f_out"]))
+                lines.append(f"| {n:g} | {m * q:.2f} | {r['f_out']:.2f} | "
+                             f"{r['f_out'] - m * q:.2f} | {r['f_out'] / (m * q):.3f} | "
+                             f"{r['f_fric']:.2f} | {r['pairs']:.1f} | {r['max_strain']:.3f} |")
+            if base:
+                lines.append(f"| {n:g} | 0 | {base[0]['f_out']:.2f} | {base[0]['f_out']:.2f} | -- "
+                             f"| {base[0]['f_fric']:.2f} | {base[0]['pairs']:.1f} "
+                             f"| {base[0]['max_strain']:.3f} |")
         lines.append("")
     for fid in args.fidelity:
         rs = [r for r in rows if r["fidelity"] == fid and r["friction"] and r["dt_factor"] == 1
@@ -538,16 +607,18 @@ def main(argv=None):
                      f"{tl['f0']:.3f} uN, rms residual / T_max {tl['max_exp']:.3f}; linear "
                      f"{tl['a']:.2f} + {tl['b']:.3f} phi uN, rms residual / T_max "
                      f"{tl['max_lin']:.3f}")
-    cpu = sum(r["cpu_s"] for r in rows)
-    lines.append(f"CPU for these rows (as cached): {cpu:.1f} s; {sum(r['steps'] for r in rows)} "
-                 f"steps, {sum(r['substepped'] for r in rows)} substepped")
+    every_run = list(cache.runs.values())
+    lines.append(f"CPU of every run in {cache.path} (as measured when it ran): "
+                 f"{sum(r['cpu_s'] for r in every_run):.1f} s over {len(every_run)} runs, "
+                 f"{sum(r['steps'] for r in every_run)} steps, "
+                 f"{sum(r['substepped'] for r in every_run)} substepped")
     text = "\n".join(lines)
     print(text)
     if args.markdown:
         Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
         Path(args.markdown).write_text(text + "\n")
     if args.plot:
-        plot(rows, tension_row, args.plot)
+        plot(rows, tension_row, args.plot, back_rows)
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ def runs():
     for m in (0.5, 2.0):
         out[(3.0, m)] = pull(3.0, m * Q, lengths=LENGTHS)
     out["no friction"] = pull(2.0, Q, lengths=LENGTHS, friction=False)
+    out["back"] = pull(2.0, 2.0 * Q, lengths=LENGTHS, back=Q)
     assert all(r["complete"] for r in out.values())
     return out
 
@@ -98,6 +99,18 @@ def test_pull_out_force_is_viscous(runs):
     assert max(xi) / min(xi) < 1.08
     speeds = [runs[(3.0, m)]["speed"] for m in (0.5, 1.0, 2.0)]
     assert speeds[0] < speeds[1] < speeds[2]
+
+
+def test_a_back_tension_adds_to_the_pull_it_is_not_multiplied(runs):
+    """The capstan's own test: a load T_b on the slack (tail) end. Coulomb friction would need
+    F = T_b exp(mu theta) to slide the worm, eq. 7 needs F = T_b + (F / v) v. Pulling with
+    2 q against T_b = q over 2 turns -- below the T_b exp(mu_eff theta) = 3.9 q of the capstan
+    fit to F_out(theta), where a capstan would not let it go -- it slides at 0.69 of the speed
+    it has with q and no load: the load presses the coil onto the held worm (23 % more contact
+    pairs) and friction grows with it, but nothing like exponentially."""
+    loaded, free = runs["back"], runs[(2.0, 1.0)]
+    assert 0.5 * free["speed"] < loaded["speed"] < free["speed"]
+    assert loaded["pairs"] > 1.1 * free["pairs"]
 
 
 def test_friction_off_removes_the_eq7a_part(runs):
