@@ -68,6 +68,7 @@ SWEEP_TURNS = (1.0, 3.0)             # the force sweep: F / v at these n ...
 SWEEP_FORCES = (0.5, 1.0, 2.0, 4.0)  # ... and these multiples of q
 BACK_TURNS = (1.0, 2.0, 3.0)             # the back-tension check: F_out at these n ...
 BACK_LOADS = (0.25, 0.5, 1.0, 2.0)   # ... with these multiples of q on the tail
+GEOMETRIES = ((1.20, 2.5), (1.25, 3.5), (1.35, 2.5))   # other (radius, pitch) in mm, n = 1 2 3
 RADIUS = 1.25      # mm, helix radius about the held worm's axis (link midpoints at ~1.17 mm)
 PITCH = 2.5        # mm per turn: successive turns 2.5 mm apart, beyond the 1.25 mm contact range
 HEAD_LEAD = 3.0    # mm of straight worm beyond the coil, where the pull acts
@@ -151,9 +152,9 @@ class HeldPull:
 
     def __init__(self, n_turns: float, force: float, fidelity: str = "paper",
                  friction: bool = True, dt_factor: float = 1.0, preset_name: str = PRESET,
-                 back: float = 0.0):
+                 back: float = 0.0, radius: float = RADIUS, pitch: float = PITCH):
         self.params = preset(preset_name)
-        x, self.pull_dir, self.helix = wound_pair(n_turns, self.params.worm)
+        x, self.pull_dir, self.helix = wound_pair(n_turns, self.params.worm, radius, pitch)
         ic = InitialCondition(x, None, f"capstan_n{n_turns:g}")
         self.sim = Simulator(self.params, ic, scene="free",
                              fidelity=_fidelity(fidelity, friction, dt_factor), seed=0)
@@ -233,7 +234,8 @@ class HeldPull:
 
 def pull(n_turns: float, force: float, fidelity: str = "paper", lengths: int = WINDOW,
          settle: float | None = None, t_max: float = T_MAX, every: int = RECORD_EVERY,
-         friction: bool = True, dt_factor: float = 1.0, back: float = 0.0) -> dict:
+         friction: bool = True, dt_factor: float = 1.0, back: float = 0.0,
+         radius: float = RADIUS, pitch: float = PITCH) -> dict:
     """One constant-force pull, summarised over a window of whole rest lengths of sliding.
 
     After ``settle`` seconds (None: ``SETTLE``, or ``SETTLE_FREE`` at n = 0, where only skin
@@ -245,7 +247,8 @@ def pull(n_turns: float, force: float, fidelity: str = "paper", lengths: int = W
     friction power is averaged over its steps; pairs, contact link, strain and the tension
     profile over the frames taken every ``every`` steps in it."""
     t0 = time.process_time()
-    rig = HeldPull(n_turns, force, fidelity, friction, dt_factor, back=back)
+    rig = HeldPull(n_turns, force, fidelity, friction, dt_factor, back=back, radius=radius,
+                   pitch=pitch)
     sim = rig.sim
     if settle is None:
         settle = SETTLE_FREE if n_turns == 0 else SETTLE
@@ -290,7 +293,7 @@ def pull(n_turns: float, force: float, fidelity: str = "paper", lengths: int = W
     return {
         "n_turns": float(n_turns), "force": float(force), "fidelity": fidelity,
         "friction": friction, "dt_factor": dt_factor, "lengths": lengths, "settle": settle,
-        "back": float(back),
+        "back": float(back), "radius": radius, "pitch": pitch,
         "complete": complete, "window_s": duration, "slide_mm": slide,
         "steps": sim.steps, "substepped": sim.substepped,
         "cpu_s": time.process_time() - t0,
@@ -339,7 +342,8 @@ class Cache:
 
 def pull_out(cache: Cache, n_turns: float, fidelity: str = "paper", v_star: float = V_STAR,
              lengths: int = WINDOW, friction: bool = True, dt_factor: float = 1.0,
-             tol: float = SPEED_TOL, max_runs: int = 5, back: float = 0.0) -> dict:
+             tol: float = SPEED_TOL, max_runs: int = 5, back: float = 0.0,
+             radius: float = RADIUS, pitch: float = PITCH) -> dict:
     """F_out(v*): runs at constant F from F = q, each next F by a secant step in (log F, log v)
     through the last two (the first step assumes F proportional to v), until a run slides
     within ``tol`` of v*; F_out is log F interpolated at log v* between the two runs nearest
@@ -351,8 +355,11 @@ def pull_out(cache: Cache, n_turns: float, fidelity: str = "paper", v_star: floa
     q = preset(PRESET).drive.force
     kw = dict(n_turns=float(n_turns), fidelity=fidelity, lengths=lengths, friction=friction,
               dt_factor=dt_factor)
+    # absent when at their defaults, so the cache keys stay as they were
     if back:
-        kw["back"] = float(back)          # absent when 0, so the cache keys stay as they were
+        kw["back"] = float(back)
+    if (radius, pitch) != (RADIUS, PITCH):
+        kw.update(radius=float(radius), pitch=float(pitch))
     # the search runs on the excess pull g = F - back (= F without a back tension), which
     # eq. 7 makes proportional to v; the capstan law would not, and the search does not care
     done = [cache.run(force=q + back, **kw)]
@@ -526,6 +533,8 @@ def main(argv=None):
     ap.add_argument("--back", action="store_true",
                     help="also F_out with a back tension T_b = q/4 ... 2 q on the tail (paper, "
                          "n = 1, 2, 3): capstan F_out / T_b fixed, or viscous F_out - T_b fixed")
+    ap.add_argument("--geometry", action="store_true",
+                    help="also F_out for other helix radii and pitches (paper, n = 1, 2, 3)")
     ap.add_argument("--quick", action="store_true",
                     help="paper, n = 0 1 2, windows of one rest length")
     ap.add_argument("--out", default="out/capstan/runs.json")
@@ -577,6 +586,24 @@ def main(argv=None):
                 lines.append(f"| {n:g} | 0 | {base[0]['f_out']:.2f} | {base[0]['f_out']:.2f} | -- "
                              f"| {base[0]['f_fric']:.2f} | {base[0]['pairs']:.1f} "
                              f"| {base[0]['max_strain']:.3f} |")
+        lines.append("")
+    if args.geometry:
+        lines += [f"| radius (mm) | pitch (mm) | F_out({args.v_star:g} mm/s) uN, n = 1, 2, 3 "
+                  f"| eq. 7a friction uN | contact pairs | cLk | steps per turn (uN) "
+                  f"| F(2) / F(1), F(3) / F(2) (capstan: equal) |",
+                  "|---|---|---|---|---|---|---|---|"]
+        geo = [(RADIUS, PITCH)] + list(GEOMETRIES)
+        for radius, pitch in tqdm(geo, desc="geometry", disable=args.no_progress):
+            rs = [pull_out(cache, n, "paper", args.v_star, args.lengths, radius=radius,
+                           pitch=pitch) for n in (1.0, 2.0, 3.0)]
+            f = [r["f_out"] for r in rs]
+
+            def cells(key, fmt):
+                return ", ".join(format(r[key], fmt) for r in rs)
+            lines.append(f"| {radius:g} | {pitch:g} | {cells('f_out', '.2f')} "
+                         f"| {cells('f_fric', '.2f')} | {cells('pairs', '.1f')} "
+                         f"| {cells('clk', '.2f')} | {f[1] - f[0]:.2f}, {f[2] - f[1]:.2f} "
+                         f"| {f[1] / f[0]:.3f}, {f[2] / f[1]:.3f} |")
         lines.append("")
     for fid in args.fidelity:
         rs = [r for r in rows if r["fidelity"] == fid and r["friction"] and r["dt_factor"] == 1
