@@ -245,6 +245,7 @@ class Batch:
         self.ic_names = [ic_k.name for ic_k in starts]
         self.unstable = np.zeros(K, dtype=bool)
         self.messages = [""] * K
+        self._init_clock(K)
         self._warn_pieces()
         for k in range(K):
             self._start_world(k, starts[k].positions)
@@ -323,6 +324,7 @@ class Batch:
         S.tangent[k, :] = tangent
         S.director[k, :] = director
         S.steps[k] = S.substepped[k] = S.iterations[k] = 0
+        self.clock_steps[k], self.clock_time[k] = 0, 0.0
         self._draw_block(k)
         while not sp.start_world(self.state, self.work, C, k):
             self._grow_pairs()
@@ -468,7 +470,7 @@ class Batch:
         what = (f"a vertex would move more than {MAX_STEP_FRACTION} h = "
                 f"{self.consts.max_move:.3g} mm in one step" if status == st.TOO_FAR
                 else "the velocity became non-finite")
-        t = float(self.state.steps[k]) * self.dt
+        t = float(self.times[k])
         n = self.consts.pieces * self.fidelity.substeps
         return (f"at t = {t:.6g} s (step {int(self.state.steps[k])}) {what}, even in "
                 f"{n} substeps of dt / {n}; state left at the last good step")
@@ -568,8 +570,64 @@ class Batch:
 
     @property
     def times(self) -> np.ndarray:
-        """(K,) seconds."""
-        return self.state.steps * self.dt
+        """(K,) seconds: steps times dt, counted from the last change of dt (`set_params`)."""
+        return self.clock_time + (self.state.steps - self.clock_steps) * self.dt
+
+    def _init_clock(self, K: int, header: dict | None = None) -> None:
+        # The simulated time is steps * dt while dt is constant; `set_params` may change dt,
+        # so each world keeps the step count and time of its last change (kept in checkpoints).
+        clock = (header or {}).get("clock", {})
+        self.clock_steps = np.asarray(clock.get("steps", np.zeros(K)), dtype=np.int64).copy()
+        self.clock_time = np.asarray(clock.get("time", np.zeros(K)), dtype=np.float64).copy()
+        if self.clock_steps.shape != (K,) or self.clock_time.shape != (K,):
+            raise ValueError(f"clock: needs {K} step counts and times, got "
+                             f"{self.clock_steps.shape} and {self.clock_time.shape}")
+
+    # ------------------------------------------------------------------ changing the model
+    def set_params(self, params: Params) -> None:
+        """Every world goes on under ``params`` from its next step: a change of gait in mid-run
+        (the drive's alpha, gamma and so the flip rate, q, D_R, D_F), and of dt and the material.
+
+        Positions, velocities, twist, each worm's heading theta and turning sign, the head
+        commands and the random streams carry over; the drive's constants (flip probability,
+        noise amplitudes) are recomputed for the new dt, and the head-force magnitude Q of every
+        worm becomes the new q (scaled by q_new / q_old when the OU force of eq. 21 is on, so
+        that its fluctuation carries over). When anything but the drive changes, pair lists and
+        accelerations are recomputed from the current state (`restart`), as at a start.
+        `times` stays continuous across a change of dt. ``params`` must keep the worms' shape
+        (length, radius and, after resampling, n_edges); a dt beyond the stability limit
+        raises ValueError as at construction, and the batch is then left unchanged. Used for
+        the slow-then-fast runs of Fig. 4E (`benchmarks.fig4_untangling`).
+        """
+        if not isinstance(params, Params):
+            raise ValueError(f"params must be a wormenv.params.Params, got "
+                             f"{type(params).__name__}")
+        n_edges = self.n_vertices - 1
+        if params.worm.n_edges != n_edges:
+            params = params.replace(worm__n_edges=n_edges)   # as the constructor resamples
+        old = self.params
+        for name in ("length", "radius"):
+            if getattr(params.worm, name) != getattr(old.worm, name):
+                raise ValueError(f"params.worm.{name} must stay {getattr(old.worm, name)!r} "
+                                 f"(the worms' shape), got {getattr(params.worm, name)!r}")
+        consts, bound = model_consts(params, self.fidelity, self.scene, self.n_worms,
+                                     self.n_vertices)       # raises before anything changes
+        times = self.times
+        S = self.state
+        q_old, q_new = old.drive.force, params.drive.force
+        if (old.drive.ou_rate > 0 or params.drive.ou_rate > 0) and q_old > 0:
+            S.head_force[:] *= q_new / q_old
+        else:
+            S.head_force[:] = q_new
+        self.clock_steps[:] = S.steps
+        self.clock_time[:] = times
+        self.params, self.consts, self.dt_bound = params, consts, bound
+        self.dt = consts.dt
+        self._warn_pieces()
+        if (params.worm, params.dt, params.vertex_contact) != (old.worm, old.dt,
+                                                               old.vertex_contact):
+            for k in range(self.worlds):
+                self.restart(k)
 
     def current(self, k: int, field: str) -> np.ndarray:
         """A writable view of world k's current slot of a double-buffered field of the record
@@ -656,7 +714,8 @@ class Batch:
                 "fidelity": self.fidelity.to_dict(), "scene": self.scene.to_dict(),
                 "seeds": self.seeds, "ic": self.ic_names, "threads": self.threads,
                 "rng": [r.bit_generator.state for r in self.rngs],
-                "bit_generator": [type(r.bit_generator).__name__ for r in self.rngs]}
+                "bit_generator": [type(r.bit_generator).__name__ for r in self.rngs],
+                "clock": {"steps": self.clock_steps.tolist(), "time": self.clock_time.tolist()}}
 
     def save(self, path):
         """Write the state record (RNG states in the header) to ``path`` (``.npz`` appended as
@@ -703,6 +762,10 @@ class Batch:
         self.threads = header.get("threads")
         self.unstable = np.zeros(K, dtype=bool)
         self.messages = [""] * K
+        try:
+            self._init_clock(K, header)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"checkpoint {path}: header: {exc}") from None
         self._warned_substeps = self.pieces > 1
         return self
 

@@ -176,7 +176,7 @@ class Simulator:
 
     @property
     def time(self) -> float:
-        return float(self.state.steps[0]) * self.dt
+        return float(self._batch.times[0])
 
     @property
     def steps(self) -> int:
@@ -198,6 +198,25 @@ class Simulator:
         adds a force along z on the head vertex (not in eq. 11: a control input).
         """
         self._batch.set_head_command(0, worm, turn_rate, force, vertical)
+
+    def set_params(self, params: Params | None = None, **changes) -> None:
+        """Go on under other parameters from the next step: ``params``, or the current ones
+        with ``changes`` (`Params.replace` keys: ``drive__gamma=0.2``, ``dt=...``).
+
+        A gait switch in mid-run, as the slow-then-fast runs of Fig. 4E: positions,
+        velocities, headings and random streams carry over, `time` stays continuous when dt
+        changes (`Batch.set_params` says what is recomputed).
+
+        >>> sim = Simulator.from_preset("paper-s10", ic="8_worms", gamma=1.0)  # doctest: +SKIP
+        >>> sim.step(100)                                                        # doctest: +SKIP
+        >>> sim.set_params(preset("paper-fast", drive__gamma=0.2))              # doctest: +SKIP
+        """
+        if params is None:
+            params = self.params
+        elif not isinstance(params, Params):
+            raise ValueError(f"params must be a wormenv.params.Params or None, got "
+                             f"{type(params).__name__}")
+        self._batch.set_params(params.replace(**changes) if changes else params)
 
     def release_head_command(self, worm: int) -> None:
         self._batch.release_head_command(0, worm)
