@@ -24,6 +24,9 @@ switch-g2  the same slow phase (one run, checkpointed at the switch), then ``pap
            gamma = 2: the control, fast but still a tangling gait
 slow-g0.125 ``30_worms``, ``paper-s10`` at gamma = 0.125 (the slow untangling square) to
            alpha t = 200: S14's fourth curve
+switch21-g0.2, switch21-g2  the switch with its slow phase (gamma = 1) run from the 21-worm
+           tangle instead of the 30 straight worms: a slow phase that starts tangled, since
+           ours at 30 worms does not tangle by alpha t = 200 in every seed
 ========== ===================================================================================
 
 Time axis (column ``alpha_t``) as Fig. 4E / S14 draw it: alpha_slow t over the slow phase
@@ -75,7 +78,12 @@ CASES = {
     "switch-g0.2": {"kind": "switch", "slow_gamma": SLOW_GAMMA_TANGLE, "gamma": 0.2},
     "switch-g2": {"kind": "switch", "slow_gamma": SLOW_GAMMA_TANGLE, "gamma": 2.0},
     "slow-g0.125": {"kind": "slow", "slow_gamma": 0.125},
+    "switch21-g0.2": {"kind": "switch", "slow_gamma": SLOW_GAMMA_TANGLE, "gamma": 0.2,
+                      "slow_ic": "21_worms_tangled_IC"},
+    "switch21-g2": {"kind": "switch", "slow_gamma": SLOW_GAMMA_TANGLE, "gamma": 2.0,
+                    "slow_ic": "21_worms_tangled_IC"},
 }
+SLOW_PREFIX = {"30_worms": "slow", "21_worms_tangled_IC": "slow21"}
 COLUMNS = ("case", "seed", "phase", "t_s", "alpha_t", "alpha", "gamma", "T_c", "T_c_vertex",
            "T_L", "T_sW", "T_W", "T_f", "mean_degree", "largest_cluster", "head_speed")
 FAST_HEAD_STRIDE = 5              # steps of the fast dt between head frames (0.186 ms)
@@ -197,11 +205,12 @@ def _done(path: Path, budget: dict) -> dict | None:
     return data if data.get("budget") == budget else None
 
 
-def slow_phase(args, gamma: float, seed: int, bar=None) -> tuple[Path, dict]:
-    """The 30-worm slow run (``paper-s10``) to alpha t = t_slow_alpha: its checkpoint and series
-    (cached in ``<out>/slow-g<gamma>_s<seed>.npz/.json``)."""
+def slow_phase(args, gamma: float, seed: int, bar=None,
+               ic: str = "30_worms") -> tuple[Path, dict]:
+    """The slow run (``paper-s10``, 30 worms or the 21-worm tangle) to alpha t = t_slow_alpha:
+    its checkpoint and series (cached in ``<out>/slow[21]-g<gamma>_s<seed>.npz/.json``)."""
     out = Path(args.out)
-    name = f"slow-g{gamma:g}_s{seed}"
+    name = f"{SLOW_PREFIX[ic]}-g{gamma:g}_s{seed}"
     budget = {"fidelity": args.fidelity, "sample": args.sample, "t_slow_alpha": args.t_slow_alpha}
     ckpt, meta = out / f"{name}.npz", out / f"{name}.json"
     data = _done(meta, budget)
@@ -209,8 +218,9 @@ def slow_phase(args, gamma: float, seed: int, bar=None) -> tuple[Path, dict]:
         if bar is not None:
             bar.update(data["steps"])
         return ckpt, data
-    sim = Simulator.from_preset("paper-s10", ic="30_worms", gamma=gamma, seed=seed,
-                                fidelity=args.fidelity)
+    params = preset("paper-s10", drive__gamma=gamma)
+    sim = Simulator(params, named_initial_condition(ic, params.worm), fidelity=args.fidelity,
+                    seed=seed)
     wall, cpu = time.perf_counter(), time.process_time()
     rows, rec = run_phase(sim, args.t_slow_alpha, phase="slow", axis_start=0.0,
                           sample=args.sample, stride=SLOW_HEAD_STRIDE, bar=bar)
@@ -243,7 +253,8 @@ def run_case(args, case: str, seed: int, bar=None) -> dict:
                               sample=args.sample, stride=FAST_HEAD_STRIDE, bar=bar)
         result["speeds_fast"] = head_speeds(rec)
     else:
-        ckpt, slow = slow_phase(args, spec["slow_gamma"], seed, bar)
+        ckpt, slow = slow_phase(args, spec["slow_gamma"], seed, bar,
+                                spec.get("slow_ic", "30_worms"))
         # the slow phase is shared by the switch cases: its cost is kept apart (slow_cost)
         wall, cpu = time.perf_counter(), time.process_time()
         rows = list(slow["rows"])
@@ -336,7 +347,8 @@ def write_outputs(results: list[dict], out: Path, sample: float, img: Path | Non
 
 
 COLOURS = {"fast-g0.2": "tab:green", "fast-g2": "tab:purple", "switch-g0.2": "tab:olive",
-           "switch-g2": "tab:pink", "slow-g0.125": "tab:cyan"}
+           "switch-g2": "tab:pink", "slow-g0.125": "tab:cyan", "switch21-g0.2": "tab:blue",
+           "switch21-g2": "tab:red"}
 
 
 def plot(results: list[dict], img: Path, sample: float,
