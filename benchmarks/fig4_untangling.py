@@ -305,9 +305,16 @@ def summarize(result: dict, sample: float) -> dict:
     100 alpha t (the window of eq. 18), time to T_c < 2 (smoothed over alpha t = 10)."""
     rows = result["rows"]
     fast = [r for r in rows if r["phase"] == "fast"]
-    part = fast if fast else rows
+    slow = [r for r in rows if r["phase"] == "slow"]
+    part = slow[-1:] + fast if fast else rows     # a switch's fast part starts at the switch
     a = np.array([r["alpha_t"] for r in part])
     out = {"case": result["case"], "seed": result["seed"]}
+    if slow:                 # the slow phase: its end (alpha t = 200, eq. 20's T_f(200))
+        sa = np.array([r["alpha_t"] for r in slow])
+        for key in ("T_c", "T_f", "T_W", "T_L"):
+            y = np.array([r[key] for r in slow])
+            out[f"slow_{key}_end"] = float(y[-1])
+            out[f"slow_{key}_late"] = float(y[sa >= sa[-1] - 100.0].mean())
     tail = a >= a[-1] - 100.0
     for key in ("T_c", "T_c_vertex", "T_L", "T_sW", "T_W", "T_f"):
         y = np.array([r[key] for r in part])
@@ -332,12 +339,38 @@ def summarize(result: dict, sample: float) -> dict:
 def write_outputs(results: list[dict], out: Path, sample: float, img: Path | None,
                   switch: float = SWITCH_ALPHA_T) -> list:
     out.mkdir(parents=True, exist_ok=True)
+
+    def fmt(v):
+        return f"{v:.5g}" if isinstance(v, float) else v
+
     with open(out / "fig4_untangling_series.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
         w.writeheader()
         for res in results:
             for r in res["rows"]:
-                w.writerow(r)
+                w.writerow({k: fmt(v) for k, v in r.items()})
+    # the seed means row by row (the runs of a case share their sampling times)
+    measures_ = [c for c in COLUMNS if c not in ("case", "seed", "phase", "t_s", "alpha_t",
+                                                 "alpha", "gamma")]
+    with open(out / "fig4_untangling_means.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["case", "phase", "alpha_t", "n_seeds"]
+                   + [f"{m}{s}" for m in measures_ for s in ("", "_sd")])
+        by_case: dict[str, list] = {}
+        for res in results:
+            by_case.setdefault(res["case"], []).append(res["rows"])
+        for case, runs in by_case.items():
+            n = min(len(r) for r in runs)
+            for i in range(n):
+                vals = [[float(r[i][m]) for r in runs] for m in measures_]
+                line = [case, runs[0][i]["phase"], fmt(float(np.mean(
+                    [r[i]["alpha_t"] for r in runs]))), len(runs)]
+                for v in vals:
+                    v = np.asarray(v)
+                    ok = v[np.isfinite(v)]
+                    line += [fmt(float(ok.mean())) if len(ok) else "nan",
+                             fmt(float(ok.std(ddof=1))) if len(ok) > 1 else "nan"]
+                w.writerow(line)
     summary = [summarize(r, sample) for r in results]
     _write_json(out / "fig4_untangling_summary.json", {"summary": summary, "paper": {
         k: v for k, v in PAPER.items() if k != "lambda_fast"}, "written": _now()})
@@ -401,20 +434,25 @@ def plot(results: list[dict], img: Path, sample: float,
     fig.savefig(p, dpi=80)
     plt.close(fig)
     paths.append(p)
-    # S14E-F: the (T_W, T_L) paths
-    fig, ax = plt.subplots(figsize=(5.0, 4.2))
-    for case, runs in by_case.items():
-        for i, r in enumerate(runs):
-            tw = smooth(np.array([x["T_W"] for x in r["rows"]]), win)
-            tl = smooth(np.array([x["T_L"] for x in r["rows"]]), win)
-            ax.plot(tw, tl, color=COLOURS.get(case, "k"), lw=0.8, alpha=0.8,
-                    label=case if i == 0 else None)
-            ax.plot(tw[0], tl[0], "o", color=COLOURS.get(case, "k"), ms=3)
-            ax.plot(tw[-1], tl[-1], "s", color=COLOURS.get(case, "k"), ms=3)
-    ax.set_xlabel("T_W (absolute writhe per worm)")
-    ax.set_ylabel("T_L (absolute link per worm)")
-    ax.set_title("(T_W, T_L) paths: circle start, square end", fontsize=8)
-    ax.legend(fontsize=6)
+    # S14E-F: the (T_W, T_L) paths, the slow phases and the fast ones apart
+    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.9), sharey=True)
+    for ax, phase in zip(axes, ("slow", "fast")):
+        for case, runs in by_case.items():
+            for i, r in enumerate(runs):
+                part = [x for x in r["rows"] if x["phase"] == phase]
+                if len(part) < 2:
+                    continue
+                tw = smooth(np.array([x["T_W"] for x in part]), win)
+                tl = smooth(np.array([x["T_L"] for x in part]), win)
+                c = COLOURS.get(case, "k")
+                ax.plot(tw, tl, color=c, lw=0.7, alpha=0.7, label=case if i == 0 else None)
+                ax.plot(tw[0], tl[0], "o", color=c, ms=3)
+                ax.plot(tw[-1], tl[-1], "s", color=c, ms=3)
+        ax.set_xlabel("T_W (absolute writhe per worm)")
+        ax.set_title(f"{phase} head speed (circle: start, square: end; smoothed over "
+                     f"alpha t = 10)", fontsize=7)
+        ax.legend(fontsize=6)
+    axes[0].set_ylabel("T_L (absolute link per worm)")
     fig.tight_layout()
     p = img / "fig4_untangling_paths.png"
     fig.savefig(p, dpi=80)
@@ -424,7 +462,7 @@ def plot(results: list[dict], img: Path, sample: float,
 
 
 def print_summary(summary: list[dict]) -> None:
-    keys = ("T_c_start", "T_c_late", "T_c_vertex_late", "T_L_late", "T_sW_late", "T_W_late",
+    keys = ("slow_T_c_late", "slow_T_f_end", "slow_T_W_late", "T_c_start", "T_c_late", "T_c_vertex_late", "T_L_late", "T_sW_late", "T_W_late",
             "T_f_late", "t_untangle_ms", "fast_v_velocity", "fast_v_0.186ms", "fast_v_0.932ms",
             "fast_v_7.45ms", "slow_v_velocity", "slow_v_3.73ms", "cpu_s")
     print("| case | seed | " + " | ".join(keys) + " |")
