@@ -451,7 +451,8 @@ def plot(results: list[dict], img: Path, sample: float,
         ax.set_xlabel("T_W (absolute writhe per worm)")
         ax.set_title(f"{phase} head speed (circle: start, square: end; smoothed over "
                      f"alpha t = 10)", fontsize=7)
-        ax.legend(fontsize=6)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6)
     axes[0].set_ylabel("T_L (absolute link per worm)")
     fig.tight_layout()
     p = img / "fig4_untangling_paths.png"

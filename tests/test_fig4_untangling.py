@@ -25,7 +25,7 @@ def quick(tmp_path_factory, reference_dir):
 
 
 def _num(rows, key):
-    return np.array([float(r[key]) for r in rows])
+    return np.array([float(r[key]) for r in rows], dtype=float)
 
 
 def test_series_have_the_documented_columns_for_every_case(quick):
@@ -56,8 +56,10 @@ def test_link_and_writhe_measures_obey_their_inequalities(quick):
 
 @pytest.mark.parametrize("case", ["switch-g0.2", "switch-g2"])
 def test_the_switch_changes_the_drive_at_the_stated_time(quick, case):
-    out, _, rows = quick
-    rows = [r for r in rows if r["case"] == case]
+    out, _, csv_rows = quick
+    assert len([r for r in csv_rows if r["case"] == case]) > 4
+    result = json.loads((out / f"{case}_s0.json").read_text())
+    rows = result["rows"]                       # full precision (the CSV keeps 5 digits)
     slow, fast = preset("paper-s10"), preset("paper-fast")
     phases = [r["phase"] for r in rows]
     k = phases.index("fast")
@@ -66,7 +68,6 @@ def test_the_switch_changes_the_drive_at_the_stated_time(quick, case):
     assert all(float(r["alpha"]) == pytest.approx(fast.drive.alpha) for r in rows[k:])
     assert all(float(r["gamma"]) == fig4.SLOW_GAMMA_TANGLE for r in rows[:k])
     assert all(float(r["gamma"]) == fig4.CASES[case]["gamma"] for r in rows[k:])
-    result = json.loads((out / f"{case}_s0.json").read_text())
     t_switch = result["switch_time_s"]
     steps = int(math.ceil(1.0 / (slow.drive.alpha * slow.dt * fig4.SLOW_HEAD_STRIDE) - 1e-9))
     assert t_switch == pytest.approx(steps * fig4.SLOW_HEAD_STRIDE * slow.dt, rel=1e-12)
