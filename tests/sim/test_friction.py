@@ -139,3 +139,60 @@ def test_periodic_friction_matches_open_space():
     twist_friction_torques(y, v, wrapped, H, 1.0, t_periodic, box)
     assert np.abs(t_open).max() > 0
     np.testing.assert_allclose(t_periodic, t_open, rtol=1e-9, atol=1e-12)
+
+
+def _side_by_side(gap, n_vertices=12, z=5.0):
+    """Two straight parallel worms along x at rest length, midpoints ``gap`` mm apart in y."""
+    x = np.zeros((2, n_vertices, 3))
+    x[:, :, 0] = np.arange(n_vertices) * L0
+    x[1, :, 1] = gap
+    x[:, :, 2] = z
+    return x
+
+
+@pytest.mark.parametrize("integrator", ["implicit-cg", "implicit-lagged"])
+@pytest.mark.parametrize("model", ["paper", "segment"])
+@pytest.mark.parametrize("friction_range", [1.0, 2.0])
+def test_friction_grips_out_to_the_stated_range_and_not_beyond(friction_range, model,
+                                                               integrator):
+    """Through the simulator's step: worm 0 slides along its axis past worm 1 at rest. Friction
+    conserves momentum and the worm's own forces sum to zero, so worm 1's x-momentum, compared
+    with the same steps without friction, is the impulse friction passed to it. It must be there
+    when the link midpoints are just inside 2 h_eff x friction_range (the pair list reaching that
+    far, beyond the contact range at 2.0) and absent just outside."""
+    from wormenv.params import preset
+    from wormenv.sim import Fidelity, Simulator
+
+    params = preset("paper-slow", drive__force=0.0, drive__force_noise=0.0)
+    fid = Fidelity(noise=False, contact_model=model, integrator=integrator, dt_factor=0.5,
+                   friction_range=friction_range)
+    reach = 2.0 * H * friction_range
+
+    def momentum(gap, fidelity):
+        sim = Simulator(params, _side_by_side(gap), scene="free", fidelity=fidelity, seed=0)
+        sim.current("v")[0, :, 0] = 10.0          # mm/s along the worm
+        sim.step(3)
+        v = sim.velocities
+        assert np.all(np.isfinite(v))
+        return float(sim.mass @ v[1, :, 0]), float(sim.mass @ v[0, :, 0])
+
+    (in_1, in_0), (out_1, out_0) = (
+        np.subtract(momentum(g, fid), momentum(g, fid.replace(friction=False)))
+        for g in (0.98 * reach, 1.02 * reach))
+    # inside: worm 1 is pulled along +x by what worm 0 loses (drag acts on both alike)
+    assert in_1 > 0.05 * float(momentum(0.98 * reach, fid.replace(friction=False))[1]), \
+        "friction did not grip inside its range"
+    assert in_0 == pytest.approx(-in_1, rel=0.05)
+    # outside: nothing passes between the worms (worm 0's own momentum may still move by ~1e-4
+    # of that, through its self-friction: links i, i + 2 of one worm are 2 l0 = 0.98 mm apart)
+    assert abs(out_1) <= 1e-9 * in_1, "friction acted beyond its range"
+    assert abs(out_0) <= 1e-2 * in_1
+
+
+def test_friction_range_is_checked():
+    from wormenv.sim import Fidelity
+
+    with pytest.raises(ValueError, match="friction_range"):
+        Fidelity(friction_range=0.0)
+    with pytest.raises(ValueError, match="friction_range"):
+        Fidelity(friction_range=float("nan"))

@@ -101,7 +101,8 @@ def check_model(params: Params, fidelity: Fidelity, scene, C: st.Consts) -> floa
         # the broadphase's minimum image is exact while a side holds three cells of the largest
         # cutoff; edges may stretch to 3 l0 (the start's limit) under segment contact
         cutoff = max(2.0 * C.h_link + C.skin + (3.0 * C.rest_length if C.link_model == 2 else 0),
-                     2.0 * C.h_vertex + C.skin if C.vertex_on else 0.0)
+                     2.0 * C.h_vertex + C.skin if C.vertex_on else 0.0,
+                     2.0 * C.h_friction + C.skin if C.friction_on else 0.0)
         need = 3.0 * cutoff
         sides = [s for s in scene.box if s > 0]
         if min(sides) < need:

@@ -105,6 +105,13 @@ class Fidelity:
     ``walls`` (a dish whose `Scene` leaves ``walls`` None): ``soft``, a penalty energy on the
     floor and the wall that enters the energy balance, or ``projection``, the authors' moving
     of points back each step (`wormenv.sim.boundaries`).
+
+    ``friction_range``: the link-midpoint distance out to which inter-worm friction (eq. 7a/7b)
+    acts, in units of the link contact distance 2 h_eff (2.5 h = 1.25 mm at h = 0.5 mm). 1 is the
+    authors' choice (friction exactly between links that press on each other), under which the
+    soft ``paper`` contact grips through the worms' overlap. Closest-point ``segment`` contact
+    keeps worms 2 h_eff apart, so at 1 friction rarely engages; a range above 1 lets it grip at
+    that stated distance instead (`wormenv.sim.friction`, calibrated in docs/speed_accuracy.md).
     """
 
     twist: bool = False
@@ -127,6 +134,7 @@ class Fidelity:
     rest_lengths: str = "uniform"
     twist_length: str = "rest"
     walls: str = "soft"
+    friction_range: float = 1.0
     name: str = "custom"
 
     def __post_init__(self):
@@ -167,6 +175,7 @@ class Fidelity:
         check_int("sweeps", self.sweeps, lo=1, hi=1000)
         check_int("max_iter", self.max_iter, lo=1, hi=100_000)
         check_int("substeps", self.substeps, lo=1, hi=1000)
+        check_range("friction_range", self.friction_range, 0.25, 4.0)
 
     def replace(self, **changes) -> "Fidelity":
         return replace(self, **changes)

@@ -18,6 +18,12 @@ contact -- Theta[p] with p = 1 - |m_i - m_j| / (2 h) from the link midpoints -- 
 acts exactly between links that press on each other, and a link pair list built with a cutoff of
 at least 2 h (``broadphase.link_pairs``); neighbouring links along a worm are already absent
 from it, which realises |sigma - s| > 2h.
+
+The simulator passes ``h`` = h_eff x ``Fidelity.friction_range`` (`Consts.h_friction`). At 1
+(the authors') friction grips only where midpoints come within 2 h_eff, which the soft ``paper``
+contact reaches by letting worms overlap; closest-point contact holds touching links at a
+closest distance of ~2 h_eff, their midpoints further apart still, so it needs a range above 1
+to grip at all (docs/speed_accuracy.md, "Closest-point contact: the friction range").
 """
 from __future__ import annotations
 

@@ -55,12 +55,14 @@ def needs_rebuild(x, x_ref, C):
 @njit(cache=True)
 def rebuild(x, C):
     """(link pairs, vertex pairs) at ``x``: midpoints within 2 h_eff + skin (plus the longest
-    edge for closest-point contact, whose closest points may sit at link ends), vertices within
-    2 h_eff,v + skin."""
+    edge for closest-point contact, whose closest points may sit at link ends, and at least the
+    friction range 2 h_friction + skin), vertices within 2 h_eff,v + skin."""
     if C.link_model != 0:
         cutoff = 2.0 * C.h_link + C.skin
         if C.link_model == 2:
             cutoff += longest_edge(x)
+        if C.friction_on and 2.0 * C.h_friction + C.skin > cutoff:
+            cutoff = 2.0 * C.h_friction + C.skin
         link = bp.link_pairs(x, cutoff, 0.0, C.link_exclude, C.box)
     else:
         link = np.zeros((0, 4), dtype=np.int64)

@@ -74,6 +74,7 @@ class Consts(NamedTuple):
     stiffening: float          # p0
     h_link: float              # h_eff of link-link contact, mm
     h_vertex: float            # h_eff of vertex contact, mm
+    h_friction: float          # friction acts between links with midpoints within 2 h_friction, mm
     radius: float              # h, mm
     link_model: int            # LINK_MODELS
     end_rule: int              # contact.END_RULES (paper contact; split otherwise)
@@ -271,6 +272,7 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
         bend_model=1 if f.bending == "turning-angle" else 0,
         contact=float(worm.contact_stiffness), stiffening=float(worm.contact_stiffening),
         h_link=float(h_link), h_vertex=float(worm.vertex_contact_radius),
+        h_friction=float(h_link * f.friction_range),
         radius=float(worm.radius), link_model=LINK_MODELS[link_model],
         end_rule=END_RULES[f.end_force] if link_model == "paper" else END_SPLIT,
         vertex_on=bool(vc), vertex_dot_weight=bool(f.vertex_weight == "dot"),

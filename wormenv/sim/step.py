@@ -87,14 +87,14 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
         it.advance_angles(theta, omega, alpha_w, dt, theta_b)
         fc.twist_torques(xb, theta_b, ref_twist_b, forces, torques, energies, C)
         if C.twist_consts[5] > 0.0:
-            twist_friction_torques(xb, v, new_link, C.h_link, C.twist_consts[5], torques, C.box)
+            twist_friction_torques(xb, v, new_link, C.h_friction, C.twist_consts[5], torques, C.box)
         if C.n_twist_normals > 0:
             fc.twist_noise(torques, C, row)
     fc.active_forces(forces, C, row, head_theta, head_force, controlled, command_force,
                      command_vertical, xi_head)
     # 4. the implicit velocity
     if C.friction_on:
-        fa, fb, coef = friction_pairs(xb, new_link, C.h_link, C.rest_length, C.box)
+        fa, fb, coef = friction_pairs(xb, new_link, C.h_friction, C.rest_length, C.box)
     else:
         fa, fb, coef = _EMPTY_I, _EMPTY_I, np.zeros(0)
     iters = it.solve_velocity(C.integrator, C.mass, c_prime, inv_denom, diag, off,
