@@ -50,6 +50,22 @@ MAX_STEP_FRACTION = 0.3
 OMEGA_DT_LIMIT = 4.0
 # The most pieces a step above the stability bound is taken in; a larger dt is refused.
 MAX_PIECES = 64
+# With the stiff terms linearly implicit (Fidelity.stiff_terms) dt may be several times the
+# explicit bound: a head moves ~0.08 h per paper step times the dt factor, and at 8 times the
+# paper's dt the fastest vertex of 8 worms moves more than h in most steps. The guard is then
+# a worm's diameter: a vertex cannot cross a worm (a relative move of 2 x 2 h) from outside
+# the contact range (2 h_eff = 2.5 h) to beyond it in one step. No contact rule: the solve
+# takes each pair's stiffness at the overlap it has.
+IMPLICIT_MAX_STEP_FRACTION = 2.0
+
+
+def step_guards(worm, wall_stiffness: float, dt_piece: float, stiff_implicit: bool):
+    """(the largest vertex move per step in radii, the stiffest contact a step takes whole) for
+    a step of ``dt_piece``: MAX_STEP_FRACTION and `contact_stiffness_limit`, or with the stiff
+    terms linearly implicit IMPLICIT_MAX_STEP_FRACTION and no limit."""
+    if stiff_implicit:
+        return IMPLICIT_MAX_STEP_FRACTION, math.inf
+    return MAX_STEP_FRACTION, contact_stiffness_limit(worm, wall_stiffness, dt_piece)
 
 
 def contact_stiffness_limit(worm, wall_stiffness: float, dt_piece: float) -> float:

@@ -30,8 +30,8 @@ from wormenv.sim import integrator as it
 from wormenv.sim import state as st
 from wormenv.sim import step as sp
 from wormenv.sim import twist as tw
-from wormenv.sim.adaptive import (MAX_PIECES, MAX_STEP_FRACTION, OMEGA_DT_LIMIT,
-                                  contact_stiffness_limit, pieces_for)
+from wormenv.sim.adaptive import (MAX_PIECES, MAX_STEP_FRACTION, OMEGA_DT_LIMIT, pieces_for,
+                                  step_guards)
 from wormenv.sim.contact import segment_gaps
 from wormenv.sim.fidelity import Fidelity, as_fidelity
 from wormenv.sim.initial import (InitialCondition, as_worm_positions, resample,
@@ -88,7 +88,8 @@ def check_model(params: Params, fidelity: Fidelity, scene, C: st.Consts) -> floa
     worm = params.worm
     link_model = fidelity.contact_model
     dt_bound = it.stability_bound(worm, C.wall_stiffness if C.wall_mode == 1 else 0.0,
-                                  C.vertex_on, contact_model=link_model)
+                                  C.vertex_on, contact_model=link_model,
+                                  stiff_implicit=C.stiff_theta > 0.0)
     if not C.dt > 0 or not math.isfinite(C.dt):
         raise ValueError(f"dt must be > 0, got {C.dt}")
     if C.dt > MAX_PIECES * dt_bound:
@@ -116,17 +117,17 @@ def model_consts(params: Params, fidelity: Fidelity, scene, n_worms: int,
     """The checked `Consts` of a model and its stability bound: a dt above the bound gets
     ``pieces = ceil(dt / bound)`` pieces per step, and the contact rule its stiffness limit
     for dt / pieces (`wormenv.sim.adaptive`)."""
-    def build(pieces, stiff):
+    def build(pieces, stiff, move):
         return st.make_consts(params, fidelity, scene, n_worms, n_vertices,
-                              max_step_fraction=MAX_STEP_FRACTION,
+                              max_step_fraction=move,
                               wall_stiffness_factor=WALL_STIFFNESS_FACTOR,
                               skin_fraction=SKIN_FRACTION, pieces=pieces, stiff_contact=stiff)
-    C = build(1, math.inf)
+    C = build(1, math.inf, MAX_STEP_FRACTION)
     bound = check_model(params, fidelity, scene, C)
     pieces = pieces_for(C.dt, bound)
     wall = C.wall_stiffness if C.wall_mode == 1 else 0.0
-    stiff = contact_stiffness_limit(params.worm, wall, C.dt / pieces)
-    return build(pieces, stiff), bound
+    move, stiff = step_guards(params.worm, wall, C.dt / pieces, C.stiff_theta > 0.0)
+    return build(pieces, stiff, move), bound
 
 
 def check_start(x: np.ndarray, scene, C: st.Consts, radius: float) -> None:
@@ -242,7 +243,8 @@ class Batch:
         cap = max(64, PAIRS_PER_LINK * self.n_worms * (self.n_vertices - 1))
         self.state = st.allocate_state(K, self.n_worms, self.n_vertices, self.block, n_normals,
                                        cap, cap if self.consts.vertex_on else 16)
-        self.work = st.allocate_work(K, self.n_worms, self.n_vertices)
+        self.work = st.allocate_work(K, self.n_worms, self.n_vertices,
+                                     self.consts.stiff_theta > 0.0)
         self.ic_names = [ic_k.name for ic_k in starts]
         self.unstable = np.zeros(K, dtype=bool)
         self.messages = [""] * K
@@ -468,7 +470,8 @@ class Batch:
             numba.set_num_threads(previous)
 
     def _failure_message(self, k: int, status: int) -> str:
-        what = (f"a vertex would move more than {MAX_STEP_FRACTION} h = "
+        what = (f"a vertex would move more than "
+                f"{self.consts.max_move / self.params.worm.radius:g} h = "
                 f"{self.consts.max_move:.3g} mm in one step" if status == st.TOO_FAR
                 else "the velocity became non-finite")
         t = float(self.times[k])
@@ -503,7 +506,8 @@ class Batch:
             self._warned_substeps = True
             warnings.warn(f"{sub} of {taken} steps ({100.0 * sub / taken:.0f} %) needed the "
                           f"retry in {self.fidelity.substeps} substeps (a vertex moving more "
-                          f"than {MAX_STEP_FRACTION} h, or a contact stiff enough for omega dt > "
+                          f"than {self.consts.max_move / self.params.worm.radius:g} h, or a "
+                          f"contact stiff enough for omega dt > "
                           f"{OMEGA_DT_LIMIT:g}): the run costs up to "
                           f"{self.fidelity.substeps}x per step; a smaller dt "
                           f"(Fidelity.dt_factor) is cheaper", RuntimeWarning, stacklevel=3)
@@ -754,7 +758,7 @@ class Batch:
                              f"the model draws {n_normals}")
         self.block = state.normals.shape[1]
         self.state = state
-        self.work = st.allocate_work(K, N, n)
+        self.work = st.allocate_work(K, N, n, self.consts.stiff_theta > 0.0)
         self.rngs = [st.generator_from_state(path, name, s)
                      for name, s in zip(header["bit_generator"], header["rng"])]
         self.seeds = list(header.get("seeds", [None] * K))

@@ -141,6 +141,48 @@ def wall_forces(x, radius, stiffness, forces):
     return energy
 
 
+# --- their stiffness, for the linearly implicit step (Fidelity.stiff_terms) -------------------
+# Rows in the pair layout of `wormenv.sim.contact` (``flat`` (M, 4) w * n + k, ``weights``,
+# ``normal``, ``stiffness``): one vertex each, weight 1 in the first slot.
+
+@njit(cache=True)
+def floor_stiffness(x, height, stiffness, flat, weights, normal, k_out, m):
+    """d^2U/dz^2 = k e_z e_z^T of `floor_forces` for every vertex below the floor, exact; rows
+    from ``m`` on. Returns the rows filled in all."""
+    n = x.shape[1]
+    for w in range(x.shape[0]):
+        for k in range(n):
+            if height - x[w, k, 2] > 0.0:
+                v = w * n + k
+                flat[m, 0], flat[m, 1], flat[m, 2], flat[m, 3] = v, v, v, v
+                weights[m, 0], weights[m, 1], weights[m, 2], weights[m, 3] = 1.0, 0.0, 0.0, 0.0
+                normal[m, 0], normal[m, 1], normal[m, 2] = 0.0, 0.0, 1.0
+                k_out[m] = stiffness
+                m += 1
+    return m
+
+
+@njit(cache=True)
+def wall_stiffness(x, radius, stiffness, flat, weights, normal, k_out, m):
+    """The radial part k r_hat r_hat^T of the Hessian of `wall_forces` for every vertex outside
+    (the rest, k (1 - R / r) across r_hat in the plane, is positive and left out); rows from
+    ``m`` on. Returns the rows filled in all."""
+    n = x.shape[1]
+    r2max = radius * radius
+    for w in range(x.shape[0]):
+        for k in range(n):
+            r2 = x[w, k, 0] * x[w, k, 0] + x[w, k, 1] * x[w, k, 1]
+            if r2 > r2max:
+                r = math.sqrt(r2)
+                v = w * n + k
+                flat[m, 0], flat[m, 1], flat[m, 2], flat[m, 3] = v, v, v, v
+                weights[m, 0], weights[m, 1], weights[m, 2], weights[m, 3] = 1.0, 0.0, 0.0, 0.0
+                normal[m, 0], normal[m, 1], normal[m, 2] = x[w, k, 0] / r, x[w, k, 1] / r, 0.0
+                k_out[m] = stiffness
+                m += 1
+    return m
+
+
 # --- the authors' projection (reference README) -------------------------------------------------
 @njit(cache=True)
 def project_floor(x, height, fraction):

@@ -398,3 +398,219 @@ def segment_gaps(x, pairs, two_h):
             x[wa, i + 1, 2], x[wb, j, 0], x[wb, j, 1], x[wb, j, 2], x[wb, j + 1, 0],
             x[wb, j + 1, 1], x[wb, j + 1, 2]))
     return out
+
+
+# --- the normal stiffness of touching pairs, for the linearly implicit step ------------------------
+# Each touching pair is one rank-one stiffness k (g . u)^2 on the displacement u of up to four
+# vertices: ``flat`` (M, 4) their indices w * n + k, ``weights`` (M, 4) the coefficients g of
+# the distance vector r = sum_l g_l x_l (zero for an unused slot), ``normal`` (M, 3) r / |r| and
+# ``stiffness`` (M,) k = d^2 E / dd^2 = w V''(p) / (2 h_eff), the pair energy E = 2 h_eff w V(p)
+# differentiated twice in the distance d at fixed weight w and fixed (closest-point) parameters.
+# The rest of the Hessian, the bending of the normal (-w V'(p) / d on the directions across r)
+# and the weight's own gradient, is left out: the first is negative, and K must stay positive
+# semi-definite for the conjugate gradients of `wormenv.sim.integrator`.
+
+@njit(cache=True)
+def contact_stiffness_density(p, K, p0):
+    """d^2V/dp^2 = K (1 + p0 (3 p^2 + 5 p^4 + 7 p^6)) for p > 0, else 0 (sec. 2.2.1)."""
+    if p <= 0.0:
+        return 0.0
+    p2 = p * p
+    return K * (1.0 + p0 * p2 * (3.0 + p2 * (5.0 + 7.0 * p2)))
+
+
+@njit(cache=True)
+def _store_pair(flat, weights, normal, stiffness, m, v0, v1, v2, v3, g0, g1, g2, g3,
+                n0, n1, n2, k):
+    flat[m, 0], flat[m, 1], flat[m, 2], flat[m, 3] = v0, v1, v2, v3
+    weights[m, 0], weights[m, 1], weights[m, 2], weights[m, 3] = g0, g1, g2, g3
+    normal[m, 0], normal[m, 1], normal[m, 2] = n0, n1, n2
+    stiffness[m] = k
+
+
+@njit(cache=True)
+def _approach(moved, n, v0, v1, v2, v3, g0, g1, g2, g3, n0, n1, n2):
+    """How far the pair's distance shrank in the last step: -n . sum_l g_l (moved x_l)."""
+    s = 0.0
+    for v, g in ((v0, g0), (v1, g1), (v2, g2), (v3, g3)):
+        if g != 0.0:
+            w, k = v // n, v % n
+            s += g * (n0 * moved[w, k, 0] + n1 * moved[w, k, 1] + n2 * moved[w, k, 2])
+    return -s
+
+
+@njit(cache=True)
+def paper_link_contact_stiffness(x, pairs, K, h_eff, p0, box, moved, end_rule, flat, weights,
+                                 normal, stiffness, m):
+    """The normal stiffness of the touching pairs of `paper_link_contact`, from row ``m`` on.
+
+    d = |r|, r the midpoint difference (x_i + x_{i+1} - x_j - x_{j+1}) / 2, so g = (1/2, 1/2,
+    -1/2, -1/2), and k = |e_i . e_j| V''(p) / (2 h_eff) (the weight held fixed, as the force
+    holds it).
+
+    Two additions that are not the energy's Hessian, for the step: a pair not yet touching
+    whose distance shrank in the last step (``moved``: each vertex's displacement in it) by
+    more than its gap gets the onset stiffness |e_i . e_j| K / (2 h_eff) (a pair closing in at
+    v_rel would otherwise meet one explicit position step, h v_rel deep: 0.3 mm at 4 times
+    the paper's dt; with it the solve brakes the approach, a normal dashpot at most a step's
+    approach away); and where ``end_rule`` gives a worm end the whole of its link's force
+    (`paper_link_contact`), whose extra half is no gradient, the end vertex gets that half's
+    diagonal stiffness k / 4 as a one-vertex row. Returns the rows filled in all.
+    """
+    two_h = 2.0 * h_eff
+    n = x.shape[1]
+    last = n - 1
+    last_worm = x.shape[0] - 1
+    for q in range(pairs.shape[0]):
+        wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
+        r0 = wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
+        r1 = wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
+        r2 = wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
+        d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        if d <= _TINY:
+            continue
+        p = 1.0 - d / two_h
+        n0, n1, n2 = r0 / d, r1 / d, r2 / d
+        v0, v1, v2, v3 = wa * n + i, wa * n + i + 1, wb * n + j, wb * n + j + 1
+        if p <= 0.0:
+            if _approach(moved, n, v0, v1, v2, v3, 0.5, 0.5, -0.5, -0.5, n0, n1, n2) \
+                    <= d - two_h:
+                continue
+            p = 0.0
+        w = abs((x[wa, i + 1, 0] - x[wa, i, 0]) * (x[wb, j + 1, 0] - x[wb, j, 0])
+                + (x[wa, i + 1, 1] - x[wa, i, 1]) * (x[wb, j + 1, 1] - x[wb, j, 1])
+                + (x[wa, i + 1, 2] - x[wa, i, 2]) * (x[wb, j + 1, 2] - x[wb, j, 2]))
+        k = w * (contact_stiffness_density(p, K, p0) if p > 0.0 else K) / two_h
+        if k <= 0.0:
+            continue
+        _store_pair(flat, weights, normal, stiffness, m, v0, v1, v2, v3, 0.5, 0.5, -0.5, -0.5,
+                    n0, n1, n2, k)
+        m += 1
+        if end_rule != END_SPLIT:
+            for ww, kk in ((wa, i), (wa, i + 1), (wb, j), (wb, j + 1)):
+                if end_rule == END_WHOLE:
+                    lone = kk == 0 or kk == last
+                else:
+                    lone = (ww == 0 and kk == 0) or (ww == last_worm and kk == last)
+                if lone:
+                    v = ww * n + kk
+                    _store_pair(flat, weights, normal, stiffness, m, v, v, v, v, 1.0, 0.0, 0.0,
+                                0.0, n0, n1, n2, 0.25 * k)
+                    m += 1
+    return m
+
+
+@njit(cache=True)
+def segment_link_contact_stiffness(x, pairs, K, h_eff, p0, box, rest_length, moved, flat,
+                                   weights, normal, stiffness, m):
+    """The normal stiffness of the touching pairs of `segment_link_contact`, from row ``m`` on.
+
+    d = |r| between the closest points x_i + s e_i and x_j + t e_j, g = (1 - s, s, -(1 - t),
+    -t) at fixed (s, t), k = w V''(p) / (2 h_eff) with the kernel's weight (l0^2 with
+    ``rest_length`` > 0, else |e_i| |e_j|) held fixed. Pairs the kernel skips are skipped; a
+    pair closing in faster than its gap gets the onset stiffness, as in
+    `paper_link_contact_stiffness`. Returns the rows filled in all.
+    """
+    two_h = 2.0 * h_eff
+    fixed_weight = rest_length > 0.0
+    n = x.shape[1]
+    for q in range(pairs.shape[0]):
+        wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
+        d10 = x[wa, i + 1, 0] - x[wa, i, 0]
+        d11 = x[wa, i + 1, 1] - x[wa, i, 1]
+        d12 = x[wa, i + 1, 2] - x[wa, i, 2]
+        d20 = x[wb, j + 1, 0] - x[wb, j, 0]
+        d21 = x[wb, j + 1, 1] - x[wb, j, 1]
+        d22 = x[wb, j + 1, 2] - x[wb, j, 2]
+        li2 = d10 * d10 + d11 * d11 + d12 * d12
+        lj2 = d20 * d20 + d21 * d21 + d22 * d22
+        q0 = x[wa, i, 0] - x[wb, j, 0]
+        q1 = x[wa, i, 1] - x[wb, j, 1]
+        q2 = x[wa, i, 2] - x[wb, j, 2]
+        m0 = q0 + 0.5 * (d10 - d20)
+        m1 = q1 + 0.5 * (d11 - d21)
+        m2 = q2 + 0.5 * (d12 - d22)
+        w0 = wrap(m0, box[0])
+        w1 = wrap(m1, box[1])
+        w2 = wrap(m2, box[2])
+        q0 += w0 - m0
+        q1 += w1 - m1
+        q2 += w2 - m2
+        if w0 * w0 + w1 * w1 + w2 * w2 >= 2.0 * two_h * two_h + li2 + lj2:
+            continue
+        if wa == wb and _arc_gap(x, wa, i, j) <= two_h:
+            continue
+        s, t = closest_parameters(q0, q1, q2, d10, d11, d12, d20, d21, d22)
+        r0 = q0 + s * d10 - t * d20
+        r1 = q1 + s * d11 - t * d21
+        r2 = q2 + s * d12 - t * d22
+        d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        if d <= _TINY:
+            continue
+        p = 1.0 - d / two_h
+        n0, n1, n2 = r0 / d, r1 / d, r2 / d
+        v0, v1, v2, v3 = wa * n + i, wa * n + i + 1, wb * n + j, wb * n + j + 1
+        if p <= 0.0:
+            if _approach(moved, n, v0, v1, v2, v3, 1.0 - s, s, t - 1.0, -t, n0, n1, n2) \
+                    <= d - two_h:
+                continue
+            p = 0.0
+        w = rest_length * rest_length if fixed_weight else math.sqrt(li2 * lj2)
+        k = w * (contact_stiffness_density(p, K, p0) if p > 0.0 else K) / two_h
+        _store_pair(flat, weights, normal, stiffness, m, v0, v1, v2, v3, 1.0 - s, s, t - 1.0,
+                    -t, n0, n1, n2, k)
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def vertex_contact_stiffness(x, pairs, K, h_eff, p0, box, rest_length, dot_weight, moved,
+                             flat, weights, normal, stiffness, m):
+    """The normal stiffness of the touching pairs of `vertex_contact`, from row ``m`` on.
+
+    d = |x_a - x_b|, g = (1, -1), k = w V''(p) / (2 h_eff) with the kernel's weight (l0^2,
+    |c_a . c_b| with ``dot_weight``, else |c_a| |c_b|) held fixed; a pair closing in faster
+    than its gap gets the onset stiffness, as in `paper_link_contact_stiffness`. Returns the
+    rows filled.
+    """
+    n = x.shape[1]
+    two_h = 2.0 * h_eff
+    fixed_weight = rest_length > 0.0
+    for q in range(pairs.shape[0]):
+        wa, a, wb, b = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
+        r0 = wrap(x[wa, a, 0] - x[wb, b, 0], box[0])
+        r1 = wrap(x[wa, a, 1] - x[wb, b, 1], box[1])
+        r2 = wrap(x[wa, a, 2] - x[wb, b, 2], box[2])
+        d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        if d <= _TINY:
+            continue
+        p = 1.0 - d / two_h
+        fa_, fb_ = wa * n + a, wb * n + b
+        if p <= 0.0:
+            if _approach(moved, n, fa_, fa_, fb_, fb_, 1.0, 0.0, -1.0, 0.0, r0 / d, r1 / d,
+                         r2 / d) <= d - two_h:
+                continue
+            p = 0.0
+        if fixed_weight:
+            w = rest_length * rest_length
+        else:
+            lo_a, hi_a, fac_a = _chord_ends(a, n)
+            lo_b, hi_b, fac_b = _chord_ends(b, n)
+            ca0 = x[wa, hi_a, 0] - x[wa, lo_a, 0]
+            ca1 = x[wa, hi_a, 1] - x[wa, lo_a, 1]
+            ca2 = x[wa, hi_a, 2] - x[wa, lo_a, 2]
+            cb0 = x[wb, hi_b, 0] - x[wb, lo_b, 0]
+            cb1 = x[wb, hi_b, 1] - x[wb, lo_b, 1]
+            cb2 = x[wb, hi_b, 2] - x[wb, lo_b, 2]
+            if dot_weight:
+                w = fac_a * fac_b * abs(ca0 * cb0 + ca1 * cb1 + ca2 * cb2)
+            else:
+                w = (fac_a * math.sqrt(ca0 * ca0 + ca1 * ca1 + ca2 * ca2)
+                     * fac_b * math.sqrt(cb0 * cb0 + cb1 * cb1 + cb2 * cb2))
+        k = w * (contact_stiffness_density(p, K, p0) if p > 0.0 else K) / two_h
+        if k <= 0.0:
+            continue
+        _store_pair(flat, weights, normal, stiffness, m, fa_, fa_, fb_, fb_, 1.0, 0.0, -1.0,
+                    0.0, r0 / d, r1 / d, r2 / d, k)
+        m += 1
+    return m

@@ -221,3 +221,36 @@ def turning_angle_bending_forces(x, stiffness, forces):
             forces[w, i + 1, 1] -= gb1
             forces[w, i + 1, 2] -= gb2
     return energy
+
+
+@njit(cache=True)
+def stretching_stiffness(x, rest_lengths, stiffness, tangents, springs):
+    """The tangential part of the stretching Hessian, for the linearly implicit step.
+
+    E_s = (1/2) EA sum_k l0_k (|e_k| / l0_k - 1)^2 (sec. 2.2.1, E_s; `stretching_forces_per_edge`)
+    has, with respect to the edge vector e_k, the Hessian
+
+        d^2 E_s / de_k^2 = (EA / l0_k) [t t^T + (1 - l0_k / |e_k|) (I - t t^T)],  t = e_k / |e_k|.
+
+    The second term is negative for a compressed edge; dropping it leaves
+    K_k = (EA / l0_k) t t^T, positive semi-definite, the exact Hessian at rest length and the
+    part that makes the chain's top mode stiff (omega^2 = 4 EA / (l0 m)). Writes k_k = EA / l0_k
+    into ``springs`` (N, n - 1) and t into ``tangents`` (N, n - 1, 3) (zero for an edge of no
+    length); the edge's stiffness acts on x_k - x_{k+1}. ``rest_lengths`` (N, n - 1): each
+    edge's l0_k (all l0 for `stretching_forces`).
+    """
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1] - 1):
+            e0 = x[w, k + 1, 0] - x[w, k, 0]
+            e1 = x[w, k + 1, 1] - x[w, k, 1]
+            e2 = x[w, k + 1, 2] - x[w, k, 2]
+            length = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            springs[w, k] = stiffness / rest_lengths[w, k]
+            if length > _TINY:
+                tangents[w, k, 0] = e0 / length
+                tangents[w, k, 1] = e1 / length
+                tangents[w, k, 2] = e2 / length
+            else:
+                tangents[w, k, 0] = 0.0
+                tangents[w, k, 1] = 0.0
+                tangents[w, k, 2] = 0.0

@@ -34,6 +34,7 @@ DRIVE_STARTS = ("head-tangent", "random-heading")
 REST_LENGTHS = ("uniform", "initial")
 TWIST_LENGTHS = ("rest", "voronoi")
 WALLS = ("soft", "projection")
+STIFF_TERMS = ("explicit", "linear-implicit")
 
 
 @dataclass(frozen=True)
@@ -112,6 +113,20 @@ class Fidelity:
     soft ``paper`` contact grips through the worms' overlap. Closest-point ``segment`` contact
     keeps worms 2 h_eff apart, so at 1 friction rarely engages; a range above 1 lets it grip at
     that stated distance instead (`wormenv.sim.friction`, calibrated in docs/speed_accuracy.md).
+
+    ``stiff_terms``: ``explicit`` (every preset) takes all position forces at the new
+    positions, so dt must resolve the stiffest contact and stretching oscillation
+    (`integrator.stability_bound`). ``linear-implicit`` adds their Jacobian to the velocity
+    solve, (M + dt C / 2 + theta dt^2 K) v' = ..., K the positive semi-definite stiffness of
+    stretching along each worm and of the touching contact pairs along their normals, theta =
+    ``implicit_theta`` (1: backward Euler's linearisation, stable up to twice the stiffness K
+    captures; 0.5 halves the damping it adds, theta dt EA per edge and theta dt k per contact,
+    and is stable only up to K itself); dt is then bound by bending and twist only, and a
+    worm in contact is solved with the others it touches by conjugate gradients
+    (`integrator.solve_velocity_stiff`). Use it with ``walls="soft"`` (their stiffness is in
+    the solve): the authors' projection moves points after the position step, unseen by the
+    linearisation, and at 4 dt presses worms at the wall into each other. docs/sim_kernels.md
+    ("The linearly implicit stiff terms") has what it costs and what it keeps.
     """
 
     twist: bool = False
@@ -135,6 +150,8 @@ class Fidelity:
     twist_length: str = "rest"
     walls: str = "soft"
     friction_range: float = 1.0
+    stiff_terms: str = "explicit"
+    implicit_theta: float = 1.0
     name: str = "custom"
 
     def __post_init__(self):
@@ -166,6 +183,9 @@ class Fidelity:
                              f"got {self.twist_length!r}")
         if self.walls not in WALLS:
             raise ValueError(f"walls must be one of {WALLS}, got {self.walls!r}")
+        if self.stiff_terms not in STIFF_TERMS:
+            raise ValueError(f"stiff_terms must be one of {STIFF_TERMS}, got {self.stiff_terms!r}")
+        check_range("implicit_theta", self.implicit_theta, 0.5, 1.0)
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.n_edges is not None:

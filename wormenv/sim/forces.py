@@ -13,6 +13,9 @@ Each law is its own kernel in its own module and cites its equation there:
 | force noise | `integrator.add_force_noise` | eq. 6a |
 | head drive | `drive.head_drive_forces`, `drive.head_vertical_forces` | eq. 11b / 21a |
 
+`stiffness_terms` composes the Jacobians of the stiff laws for the linearly implicit step
+(`Fidelity.stiff_terms`): `elastic.stretching_stiffness` and `contact.*_stiffness`.
+
 The pair lists they act on come from `wormenv.sim.neighbours`; periodic boxes enter only through
 ``C.box`` (`wormenv.periodic`). Everything here is compiled and takes one world's arrays and
 the `Consts` record ``C``: the step, the initial acceleration and `Simulator.energy` all call
@@ -20,6 +23,7 @@ these same functions.
 """
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from wormenv.sim import boundaries as bd
@@ -94,3 +98,49 @@ def twist_noise(torques, C, row):
     for w in range(n_worms):
         for e in range(ne):
             torques[w, e] += C.twist_consts[4] * row[base + w * ne + e]
+
+
+@njit(cache=True)
+def stiffness_terms(x, rest_lengths, C, link_pairs, vertex_pairs, moved):
+    """The stiffness K of the stiff terms at ``x`` for the linearly implicit velocity solve:
+    (springs (N, n - 1), tangents (N, n - 1, 3)) of stretching (`elastic.stretching_stiffness`,
+    each edge's rest length from ``rest_lengths``, which holds l0 for every edge unless
+    ``C.per_edge_rest``) and the touching contact pairs of ``C``'s models as (flat, weights,
+    normal, stiffness, count) rows (`contact.paper_link_contact_stiffness` and its siblings,
+    which also take in the pairs that closed in by more than their gap over the last step's
+    vertex displacements ``moved``; zeros: touching pairs only),
+    then one row per vertex in a soft wall or floor (`boundaries.floor_stiffness`,
+    `boundaries.wall_stiffness`). Bending and twist stay explicit
+    (`integrator.stability_bound`)."""
+    n_worms, n = x.shape[0], x.shape[1]
+    springs = np.empty((n_worms, n - 1))
+    tangents = np.empty((n_worms, n - 1, 3))
+    el.stretching_stiffness(x, rest_lengths, C.stretching, tangents, springs)
+    # a link pair's row, and one for each worm end among its vertices (the end rules)
+    rows = 3 * link_pairs.shape[0] + (vertex_pairs.shape[0] if C.vertex_on else 0)
+    if C.wall_mode == 1:
+        rows += 2 * n_worms * n
+    flat = np.empty((rows, 4), dtype=np.int64)
+    weights = np.empty((rows, 4))
+    normal = np.empty((rows, 3))
+    stiffness = np.empty(rows)
+    m = 0
+    if C.link_model == 1:
+        m = ct.paper_link_contact_stiffness(x, link_pairs, C.contact, C.h_link, C.stiffening,
+                                            C.box, moved, C.end_rule, flat, weights, normal,
+                                            stiffness, m)
+    elif C.link_model == 2:
+        m = ct.segment_link_contact_stiffness(x, link_pairs, C.contact, C.h_link,
+                                              C.stiffening, C.box, 0.0, moved, flat, weights,
+                                              normal, stiffness, m)
+    if C.vertex_on:
+        m = ct.vertex_contact_stiffness(x, vertex_pairs, C.contact, C.h_vertex, C.stiffening,
+                                        C.box, 0.0, C.vertex_dot_weight, moved, flat,
+                                        weights, normal, stiffness, m)
+    if C.wall_mode == 1:
+        if C.floor_on:
+            m = bd.floor_stiffness(x, C.radius, C.wall_stiffness, flat, weights, normal,
+                                   stiffness, m)
+        m = bd.wall_stiffness(x, C.dish_radius, C.wall_stiffness, flat, weights, normal,
+                              stiffness, m)
+    return springs, tangents, flat, weights, normal, stiffness, m

@@ -59,7 +59,8 @@ def vertex_lengths(n_vertices: int, edge_length: float) -> np.ndarray:
 
 
 def stability_bound(worm, wall_stiffness: float = 0.0, vertex_contact: bool = False,
-                    mass_scale: float = 1.0, contact_model: str = "paper") -> float:
+                    mass_scale: float = 1.0, contact_model: str = "paper",
+                    stiff_implicit: bool = False) -> float:
     """The largest dt (s) for which the explicit position update stays stable.
 
     Velocity Verlet is stable for omega_max dt < 2. A vertex of mass m = rho A l0 is held by two
@@ -84,9 +85,21 @@ def stability_bound(worm, wall_stiffness: float = 0.0, vertex_contact: bool = Fa
     Vertex contact adds K l0^2 / (2 h_eff,v). Deep overlaps stiffen the contact by
     1 + 3 p0 p^2; a step that goes there is caught at run time and retried in substeps
     (`Simulator`, `Fidelity.substeps`).
+
+    With ``stiff_implicit`` (``Fidelity.stiff_terms = "linear-implicit"``) stretching and
+    contact (and soft walls) are in the velocity solve, and what is left explicit bounds dt:
+    the bending chain's top mode, 16 E_b I / l0^3 per vertex (omega dt = 0.12 at paper-slow's
+    dt), or the twist angles' top mode, omega^2 = 4 mu_b J / (rho J l0^2) (0.15), whichever
+    is faster (counted whether or not twist is on): about 13 times paper-slow's dt.
     """
     l0 = worm.edge_length
     mass = worm.density * worm.area * l0 * mass_scale
+    if stiff_implicit:
+        k_bend = 16.0 * worm.bending_stiffness / l0 ** 3
+        omega2 = k_bend / mass
+        omega2_twist = 4.0 * worm.twisting_stiffness / (worm.density * worm.polar_moment
+                                                        * l0 * l0 * mass_scale)
+        return 2.0 / math.sqrt(max(omega2, omega2_twist))
     k_stretch = worm.stretching_stiffness / l0
     pairs = {"paper": 1.0, "segment": 4.0, "none": 0.0}[contact_model]
     k_contact = pairs * worm.contact_stiffness * l0 ** 2 / (2.0 * worm.link_contact_radius)
@@ -518,3 +531,379 @@ def finish_twist(omega_new, omega, alpha, dt, alpha_out):
             if not (math.isfinite(val) and math.isfinite(omega_new[w, e])):
                 ok = False
     return ok
+
+
+# --- the linearly implicit stiff terms (Fidelity.stiff_terms = "linear-implicit") ---------------
+# With the stiffness K (the positive semi-definite Hessian of the stiff energies at x',
+# `elastic.stretching_stiffness`, `contact.*_stiffness`) the step's kick takes the force at the
+# next position linearised, F(x') - theta dt K v_{n+3/2}, where v_{n+3/2} = v_half' = 2 v' - v_half
+# is the velocity the next position update uses (theta = 1: backward Euler's linearisation):
+#
+#     (M + dt C / 2 + theta dt^2 K) v' = M v_half + dt F(x') / 2 + (theta dt^2 / 2) K v_half,
+#     v_half = v + dt a / 2,
+#
+# and a' = 2 (v' - v) / dt - a as before. On a spring of stiffness k the step's amplification
+# has |z|^2 = 1 / (1 + theta (omega dt)^2) (theta = 1), so every stiff mode is damped and none
+# grows at any dt, and where the true stiffness exceeds K (the dropped parts, the end rules'
+# doubled forces) the scheme stays stable up to twice K (Jury's conditions:
+# (omega dt)^2 (k_true / k - 2 theta) < 4). The price is a damping of the K-modes at a rate
+# theta omega^2 dt / 2: along each worm an added viscosity theta dt EA per edge (equal to the
+# eta of the preset at its dt and theta = 1), and a normal dashpot theta dt k in each contact.
+
+@njit(cache=True)
+def _stretch_apply(springs, tangents, scale, p, out, worms):
+    """out += scale K_s p for the worms listed: each edge k t t^T on p_k - p_{k+1}."""
+    for ii in range(worms.shape[0]):
+        w = worms[ii]
+        for e in range(springs.shape[1]):
+            t0, t1, t2 = tangents[w, e, 0], tangents[w, e, 1], tangents[w, e, 2]
+            s = scale * springs[w, e] * (t0 * (p[w, e, 0] - p[w, e + 1, 0])
+                                         + t1 * (p[w, e, 1] - p[w, e + 1, 1])
+                                         + t2 * (p[w, e, 2] - p[w, e + 1, 2]))
+            out[w, e, 0] += s * t0
+            out[w, e, 1] += s * t1
+            out[w, e, 2] += s * t2
+            out[w, e + 1, 0] -= s * t0
+            out[w, e + 1, 1] -= s * t1
+            out[w, e + 1, 2] -= s * t2
+
+
+@njit(cache=True)
+def _pairs_apply(flat, weights, normal, stiffness, n_pairs, scale, p, out):
+    """out += scale K_c p: each pair k (g . n p) g n over its four vertex slots."""
+    n = p.shape[1]
+    for q in range(n_pairs):
+        s = 0.0
+        for l in range(4):
+            g = weights[q, l]
+            if g != 0.0:
+                w, k = flat[q, l] // n, flat[q, l] % n
+                s += g * (normal[q, 0] * p[w, k, 0] + normal[q, 1] * p[w, k, 1]
+                          + normal[q, 2] * p[w, k, 2])
+        s *= scale * stiffness[q]
+        for l in range(4):
+            g = weights[q, l]
+            if g != 0.0:
+                w, k = flat[q, l] // n, flat[q, l] % n
+                out[w, k, 0] += s * g * normal[q, 0]
+                out[w, k, 1] += s * g * normal[q, 1]
+                out[w, k, 2] += s * g * normal[q, 2]
+
+
+@njit(cache=True)
+def stiffness_apply(springs, tangents, flat, weights, normal, stiffness, n_pairs, scale, p, out):
+    """out += scale K p, K the stiffness of stretching (all worms) and of the touching pairs."""
+    worms = np.arange(p.shape[0])
+    _stretch_apply(springs, tangents, scale, p, out, worms)
+    _pairs_apply(flat, weights, normal, stiffness, n_pairs, scale, p, out)
+
+
+@njit(cache=True)
+def _stiff_system_apply(diag0, off, springs, tangents, s2, flat, weights, normal, stiffness,
+                        n_pairs, fa, fb, coef, fscale, friction_mode, p, out, worms):
+    """out = A p on the worms listed, A = M + dt C / 2 + theta dt^2 K; friction_mode 1 adds
+    the friction Laplacian, 2 only its diagonal (the lagged solver moves the rest to the rhs)."""
+    n = p.shape[1]
+    for ii in range(worms.shape[0]):
+        w = worms[ii]
+        for k in range(n):
+            for c in range(3):
+                s = diag0[k] * p[w, k, c]
+                if k > 0:
+                    s += off[k - 1] * p[w, k - 1, c]
+                if k < n - 1:
+                    s += off[k] * p[w, k + 1, c]
+                out[w, k, c] = s
+    _stretch_apply(springs, tangents, s2, p, out, worms)
+    _pairs_apply(flat, weights, normal, stiffness, n_pairs, s2, p, out)
+    if friction_mode == 1:
+        friction_apply(fa, fb, coef, fscale, p, out)
+    elif friction_mode == 2:
+        for i in range(fa.shape[0]):
+            g = fscale * coef[i]
+            for flat_v in (fa[i], fb[i]):
+                w, k = flat_v // n, flat_v % n
+                for c in range(3):
+                    out[w, k, c] += g * p[w, k, c]
+
+
+@njit(cache=True)
+def _add_outer(B, w, k, s, n0, n1, n2):
+    """B[w, k] += s n n^T (3 x 3)."""
+    B[w, k, 0, 0] += s * n0 * n0
+    B[w, k, 0, 1] += s * n0 * n1
+    B[w, k, 0, 2] += s * n0 * n2
+    B[w, k, 1, 0] += s * n1 * n0
+    B[w, k, 1, 1] += s * n1 * n1
+    B[w, k, 1, 2] += s * n1 * n2
+    B[w, k, 2, 0] += s * n2 * n0
+    B[w, k, 2, 1] += s * n2 * n1
+    B[w, k, 2, 2] += s * n2 * n2
+
+
+@njit(cache=True)
+def stiff_blocks(diag0, off, springs, tangents, s2, flat, weights, normal, stiffness, n_pairs,
+                 fa, fb, coef, fscale, D, U):
+    """Each worm's block-tridiagonal part of A = M + dt C / 2 + theta dt^2 K: diagonal blocks
+    ``D`` (N, n, 3, 3) and the blocks ``U`` (N, n - 1, 3, 3) between vertex k and k + 1
+    (symmetric). It holds drag, viscous term and stretching whole, friction's diagonal, and of
+    each touching pair the two rank-one pieces on its own two links' vertices (g_a g_a^T and
+    g_b g_b^T, each positive semi-definite), so it is SPD: the direct solve of a worm that
+    touches nothing and the preconditioner of the conjugate gradients."""
+    n_worms, n = D.shape[0], D.shape[1]
+    for w in range(n_worms):
+        for k in range(n):
+            for i in range(3):
+                for j in range(3):
+                    D[w, k, i, j] = diag0[k] if i == j else 0.0
+                    if k < n - 1:
+                        U[w, k, i, j] = off[k] if i == j else 0.0
+        for e in range(n - 1):
+            s = s2 * springs[w, e]
+            t0, t1, t2 = tangents[w, e, 0], tangents[w, e, 1], tangents[w, e, 2]
+            _add_outer(D, w, e, s, t0, t1, t2)
+            _add_outer(D, w, e + 1, s, t0, t1, t2)
+            _add_outer(U, w, e, -s, t0, t1, t2)
+    for i in range(fa.shape[0]):
+        g = fscale * coef[i]
+        for flat_v in (fa[i], fb[i]):
+            w, k = flat_v // n, flat_v % n
+            for c in range(3):
+                D[w, k, c, c] += g
+    for q in range(n_pairs):
+        s = s2 * stiffness[q]
+        n0, n1, n2 = normal[q, 0], normal[q, 1], normal[q, 2]
+        for half in range(2):
+            la, lb = 2 * half, 2 * half + 1
+            ga, gb = weights[q, la], weights[q, lb]
+            va, vb = flat[q, la], flat[q, lb]
+            wa, ka = va // n, va % n
+            if ga != 0.0:
+                _add_outer(D, wa, ka, s * ga * ga, n0, n1, n2)
+            if gb != 0.0:
+                _add_outer(D, vb // n, vb % n, s * gb * gb, n0, n1, n2)
+                if vb == va + 1 and ka < n - 1 and ga != 0.0:
+                    _add_outer(U, wa, ka, s * ga * gb, n0, n1, n2)
+
+
+@njit(cache=True)
+def _inverse3(B, w, k, out):
+    """out[w, k] = B[w, k]^-1 for a symmetric positive definite 3 x 3 block (cofactors)."""
+    a00, a01, a02 = B[w, k, 0, 0], B[w, k, 0, 1], B[w, k, 0, 2]
+    a11, a12, a22 = B[w, k, 1, 1], B[w, k, 1, 2], B[w, k, 2, 2]
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    inv_det = 1.0 / (a00 * c00 + a01 * c01 + a02 * c02)
+    out[w, k, 0, 0] = c00 * inv_det
+    out[w, k, 0, 1] = out[w, k, 1, 0] = c01 * inv_det
+    out[w, k, 0, 2] = out[w, k, 2, 0] = c02 * inv_det
+    out[w, k, 1, 1] = (a00 * a22 - a02 * a02) * inv_det
+    out[w, k, 1, 2] = out[w, k, 2, 1] = (a01 * a02 - a00 * a12) * inv_det
+    out[w, k, 2, 2] = (a00 * a11 - a01 * a01) * inv_det
+
+
+@njit(cache=True)
+def block_factor(D, U, Wm):
+    """Block LDL^T of each worm's symmetric block-tridiagonal matrix (D, U), in place:
+    ``D`` becomes S_k^-1 (S_0 = D_0, S_{k+1} = D_{k+1} - U_k S_k^-1 U_k) and ``Wm`` (N, n - 1,
+    3, 3) holds W_k = S_k^-1 U_k."""
+    n_worms, n = D.shape[0], D.shape[1]
+    for w in range(n_worms):
+        for k in range(n):
+            if k > 0:
+                # S_k = D_k - U_{k-1} W_{k-1}
+                for i in range(3):
+                    for j in range(3):
+                        D[w, k, i, j] -= (U[w, k - 1, i, 0] * Wm[w, k - 1, 0, j]
+                                          + U[w, k - 1, i, 1] * Wm[w, k - 1, 1, j]
+                                          + U[w, k - 1, i, 2] * Wm[w, k - 1, 2, j])
+            _inverse3(D, w, k, D)
+            if k < n - 1:
+                for i in range(3):
+                    for j in range(3):
+                        Wm[w, k, i, j] = (D[w, k, i, 0] * U[w, k, 0, j]
+                                          + D[w, k, i, 1] * U[w, k, 1, j]
+                                          + D[w, k, i, 2] * U[w, k, 2, j])
+
+
+@njit(cache=True)
+def block_solve(Sinv, Wm, rhs, out, worms):
+    """Solve the factored block-tridiagonal system of each worm listed (`block_factor`)."""
+    n = rhs.shape[1]
+    for ii in range(worms.shape[0]):
+        w = worms[ii]
+        # forward: y_k = b_k - W_{k-1}^T y_{k-1}
+        y0, y1, y2 = rhs[w, 0, 0], rhs[w, 0, 1], rhs[w, 0, 2]
+        out[w, 0, 0], out[w, 0, 1], out[w, 0, 2] = y0, y1, y2
+        for k in range(1, n):
+            m = k - 1
+            z0 = rhs[w, k, 0] - (Wm[w, m, 0, 0] * y0 + Wm[w, m, 1, 0] * y1 + Wm[w, m, 2, 0] * y2)
+            z1 = rhs[w, k, 1] - (Wm[w, m, 0, 1] * y0 + Wm[w, m, 1, 1] * y1 + Wm[w, m, 2, 1] * y2)
+            z2 = rhs[w, k, 2] - (Wm[w, m, 0, 2] * y0 + Wm[w, m, 1, 2] * y1 + Wm[w, m, 2, 2] * y2)
+            y0, y1, y2 = z0, z1, z2
+            out[w, k, 0], out[w, k, 1], out[w, k, 2] = y0, y1, y2
+        # back: x_k = S_k^-1 y_k - W_k x_{k+1}
+        k = n - 1
+        x0 = Sinv[w, k, 0, 0] * y0 + Sinv[w, k, 0, 1] * y1 + Sinv[w, k, 0, 2] * y2
+        x1 = Sinv[w, k, 1, 0] * y0 + Sinv[w, k, 1, 1] * y1 + Sinv[w, k, 1, 2] * y2
+        x2 = Sinv[w, k, 2, 0] * y0 + Sinv[w, k, 2, 1] * y1 + Sinv[w, k, 2, 2] * y2
+        out[w, k, 0], out[w, k, 1], out[w, k, 2] = x0, x1, x2
+        for k in range(n - 2, -1, -1):
+            y0, y1, y2 = out[w, k, 0], out[w, k, 1], out[w, k, 2]
+            z0 = (Sinv[w, k, 0, 0] * y0 + Sinv[w, k, 0, 1] * y1 + Sinv[w, k, 0, 2] * y2
+                  - (Wm[w, k, 0, 0] * x0 + Wm[w, k, 0, 1] * x1 + Wm[w, k, 0, 2] * x2))
+            z1 = (Sinv[w, k, 1, 0] * y0 + Sinv[w, k, 1, 1] * y1 + Sinv[w, k, 1, 2] * y2
+                  - (Wm[w, k, 1, 0] * x0 + Wm[w, k, 1, 1] * x1 + Wm[w, k, 1, 2] * x2))
+            z2 = (Sinv[w, k, 2, 0] * y0 + Sinv[w, k, 2, 1] * y1 + Sinv[w, k, 2, 2] * y2
+                  - (Wm[w, k, 2, 0] * x0 + Wm[w, k, 2, 1] * x1 + Wm[w, k, 2, 2] * x2))
+            x0, x1, x2 = z0, z1, z2
+            out[w, k, 0], out[w, k, 1], out[w, k, 2] = x0, x1, x2
+
+
+@njit(cache=True)
+def _dot_worms(a, b, worms):
+    s = 0.0
+    for ii in range(worms.shape[0]):
+        w = worms[ii]
+        for k in range(a.shape[1]):
+            s += a[w, k, 0] * b[w, k, 0] + a[w, k, 1] * b[w, k, 1] + a[w, k, 2] * b[w, k, 2]
+    return s
+
+
+@njit(cache=True)
+def stiff_pcg(diag0, off, springs, tangents, s2, flat, weights, normal, stiffness, n_pairs,
+              fa, fb, coef, fscale, friction_mode, Sinv, Wm, rhs, x, tol, max_iter, fixed,
+              work, worms):
+    """Preconditioned CG for A x = rhs on the worms listed (`_stiff_system_apply`), with the
+    factored block-tridiagonal preconditioner (`stiff_blocks`, `block_factor`), warm-started
+    from ``x``; as `pcg_solve`: ``fixed`` runs exactly ``max_iter`` iterations, otherwise to
+    |r| <= tol |rhs|. Returns the iterations, -1 if the tolerance was missed. ``work`` is
+    (4, N, n, 3) scratch."""
+    r = work[0]
+    z = work[1]
+    p = work[2]
+    q = work[3]
+    n = rhs.shape[1]
+    _stiff_system_apply(diag0, off, springs, tangents, s2, flat, weights, normal, stiffness,
+                        n_pairs, fa, fb, coef, fscale, friction_mode, x, q, worms)
+    for ii in range(worms.shape[0]):
+        w = worms[ii]
+        for k in range(n):
+            for c in range(3):
+                r[w, k, c] = rhs[w, k, c] - q[w, k, c]
+    threshold = tol * math.sqrt(_dot_worms(rhs, rhs, worms))
+    if not fixed and math.sqrt(_dot_worms(r, r, worms)) <= threshold:
+        return 0
+    block_solve(Sinv, Wm, r, z, worms)
+    for ii in range(worms.shape[0]):
+        w = worms[ii]
+        p[w] = z[w]
+    rz = _dot_worms(r, z, worms)
+    for it_ in range(1, max_iter + 1):
+        _stiff_system_apply(diag0, off, springs, tangents, s2, flat, weights, normal,
+                            stiffness, n_pairs, fa, fb, coef, fscale, friction_mode, p, q, worms)
+        pq = _dot_worms(p, q, worms)
+        if pq <= 0.0:
+            return it_ - 1 if fixed else -1
+        step = rz / pq
+        for ii in range(worms.shape[0]):
+            w = worms[ii]
+            for k in range(n):
+                for c in range(3):
+                    x[w, k, c] += step * p[w, k, c]
+                    r[w, k, c] -= step * q[w, k, c]
+        if not fixed and math.sqrt(_dot_worms(r, r, worms)) <= threshold:
+            return it_
+        block_solve(Sinv, Wm, r, z, worms)
+        rz_new = _dot_worms(r, z, worms)
+        beta = rz_new / rz
+        rz = rz_new
+        for ii in range(worms.shape[0]):
+            w = worms[ii]
+            for k in range(n):
+                for c in range(3):
+                    p[w, k, c] = z[w, k, c] + beta * p[w, k, c]
+    return max_iter if fixed else -1
+
+
+@njit(cache=True)
+def solve_velocity_stiff(integrator, mass, diag, off, friction_scale, theta, tol, max_iter,
+                         sweeps, v, a, forces, dt, fa, fb, coef, springs, tangents, flat,
+                         weights, normal, stiffness, n_pairs, rhs, work, blocks, v_out):
+    """v' of the linearly implicit scheme (the comment above `_stretch_apply`) into ``v_out``.
+
+    (M + dt C / 2 + theta dt^2 K) v' = M v_half + dt F / 2 + (theta dt^2 / 2) K v_half, K the
+    stretching stiffness (``springs``, ``tangents``: `elastic.stretching_stiffness`) and the
+    touching pairs' normal stiffness (``flat``, ``weights``, ``normal``, ``stiffness``, the
+    first ``n_pairs`` rows: `contact.*_stiffness`). A worm that touches nothing is solved
+    directly (its block-tridiagonal LDL^T); the worms that contact couples (and friction, but
+    for ``implicit-lagged``, which takes friction's coupling at the old velocity as
+    `lagged_coupling_solve` does) by `stiff_pcg` to ``tol`` (``implicit-sweeps``: ``sweeps``
+    iterations). Returns the CG iterations (0: direct solves only, -1: tolerance missed).
+    ``rhs`` (N, n, 3), ``work`` (4, N, n, 3), ``blocks`` (3, N, n, 3, 3) are workspace.
+    """
+    n_worms, n = v.shape[0], v.shape[1]
+    s2 = theta * dt * dt
+    velocity_rhs(mass, v, a, forces, dt, rhs)
+    vh = work[0]
+    half = 0.5 * dt
+    for w in range(n_worms):
+        for k in range(n):
+            for c in range(3):
+                vh[w, k, c] = v[w, k, c] + half * a[w, k, c]
+    stiffness_apply(springs, tangents, flat, weights, normal, stiffness, n_pairs, 0.5 * s2, vh,
+                    rhs)
+    lagged = integrator == 2
+    if lagged:
+        nf = fa.shape[0]
+        for i in range(nf):
+            wa, ka = fa[i] // n, fa[i] % n
+            wb, kb = fb[i] // n, fb[i] % n
+            g = friction_scale * coef[i]
+            for c in range(3):
+                rhs[wa, ka, c] += g * v[wb, kb, c]
+                rhs[wb, kb, c] += g * v[wa, ka, c]
+    D, U, Wm = blocks[0], blocks[1], blocks[2]
+    stiff_blocks(diag, off, springs, tangents, s2, flat, weights, normal, stiffness, n_pairs,
+                 fa, fb, coef, friction_scale, D, U)
+    block_factor(D, U, Wm)
+    # a row with weight in both halves couples two links (of two worms, or of one worm far
+    # apart along it: outside the block tridiagonal); a one-vertex row (a wall) does not
+    coupled = np.zeros(n_worms, dtype=np.bool_)
+    for q in range(n_pairs):
+        if (weights[q, 0] != 0.0 or weights[q, 1] != 0.0) and (weights[q, 2] != 0.0
+                                                               or weights[q, 3] != 0.0):
+            for l in range(4):
+                coupled[flat[q, l] // n] = True
+    if not lagged:
+        for i in range(fa.shape[0]):
+            coupled[fa[i] // n] = True
+            coupled[fb[i] // n] = True
+    m = 0
+    for w in range(n_worms):
+        if coupled[w]:
+            m += 1
+    free = np.empty(n_worms - m, dtype=np.int64)
+    tied = np.empty(m, dtype=np.int64)
+    i_free = 0
+    i_tied = 0
+    for w in range(n_worms):
+        if coupled[w]:
+            tied[i_tied] = w
+            i_tied += 1
+        else:
+            free[i_free] = w
+            i_free += 1
+    block_solve(D, Wm, rhs, v_out, free)
+    if m == 0:
+        return 0
+    for ii in range(m):
+        w = tied[ii]
+        for k in range(n):
+            for c in range(3):
+                v_out[w, k, c] = v[w, k, c] + dt * a[w, k, c]
+    fixed = integrator == 1
+    return stiff_pcg(diag, off, springs, tangents, s2, flat, weights, normal, stiffness,
+                     n_pairs, fa, fb, coef, friction_scale, 2 if lagged else 1, D, Wm, rhs,
+                     v_out, tol, sweeps if fixed else max_iter, fixed, work, tied)

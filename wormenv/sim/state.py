@@ -120,6 +120,7 @@ class Consts(NamedTuple):
     twist_on: bool
     twist_voronoi: bool        # twist energy over the current Voronoi length (the authors')
     twist_consts: np.ndarray   # (6,) rho J l0, gamma_d J l0, eta J / l0, mu_b J, noise, zeta_tw J
+    stiff_theta: float         # theta of the linearly implicit stiff terms; 0: explicit
 
 
 class State(NamedTuple):
@@ -166,6 +167,7 @@ class Work(NamedTuple):
     torques: np.ndarray        # (K, N, n - 1)
     twist_scratch: np.ndarray  # (K, 3, n - 1)
     xi_head: np.ndarray        # (K, N, 3)
+    blocks: np.ndarray         # (K, 3, N, n, 3, 3) the linearly implicit solve's blocks, or empty
 
 
 def random_numbers_per_step(n_worms: int, n_vertices: int, noise: bool, twist: bool):
@@ -205,13 +207,15 @@ def allocate_state(worlds: int, n_worms: int, n_vertices: int, block: int, n_nor
         iterations=f(K, dtype=np.int64), rest_lengths=f((K, N, ne)))
 
 
-def allocate_work(worlds: int, n_worms: int, n_vertices: int) -> Work:
+def allocate_work(worlds: int, n_worms: int, n_vertices: int, stiff: bool = False) -> Work:
+    """Scratch of K worlds; ``stiff``: with the blocks of the linearly implicit solve."""
     K, N, n = worlds, n_worms, n_vertices
     f = np.zeros
+    blocks = f((K, 3, N, n, 3, 3)) if stiff else f((K, 3, 0, 0, 3, 3))
     return Work(forces=f((K, N, n, 3)), energies=f((K, len(ENERGY_TERMS))),
                 rhs=f((K, N, n, 3)), cg=f((K, 4, N, n, 3)), pdiag=f((K, N, n)),
                 pscratch=f((K, 2, N, n)), torques=f((K, N, n - 1)),
-                twist_scratch=f((K, 3, n - 1)), xi_head=f((K, N, 3)))
+                twist_scratch=f((K, 3, n - 1)), xi_head=f((K, N, 3)), blocks=blocks)
 
 
 def grow_pairs(state: State, link_capacity: int, vertex_capacity: int) -> State:
@@ -293,7 +297,8 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
         sub_c_prime=ds.c_prime, sub_inv_denom=ds.inv_denom, sub_diag=ds.diag, sub_off=ds.off,
         sub_friction_scale=0.5 * fine * worm.friction * worm.area,
         twist_on=bool(f.twist), twist_voronoi=bool(f.twist_length == "voronoi"),
-        twist_consts=twist_consts)
+        twist_consts=twist_consts,
+        stiff_theta=float(f.implicit_theta) if f.stiff_terms == "linear-implicit" else 0.0)
 
 
 # --- checkpoints ---------------------------------------------------------------------------------

@@ -6,8 +6,9 @@ A step of world k (velocity Verlet with the dissipation implicit; `wormenv.sim.i
 2. the pair lists rebuilt if the skin may have been used up (`wormenv.sim.neighbours`);
 3. forces at x' (`wormenv.sim.forces`): elastic, contact, walls, twist with its frames carried
    in time, force and twist noise, the head drive;
-4. the new velocity from one implicit solve of drag + viscous term + friction, and the twist
-   rate likewise;
+4. the new velocity from one implicit solve of drag + viscous term + friction (and, with
+   ``Fidelity.stiff_terms = "linear-implicit"``, the stiffness of stretching and contact at the
+   new positions, `forces.stiffness_terms`), and the twist rate likewise;
 5. a step in which a vertex would move more than ``Consts.max_move``, a contact pair is stiffer
    than ``Consts.stiff_contact`` or a velocity is not finite is taken again from the same state
    as ``Consts.substeps`` substeps of dt / substeps with the same random numbers; if that fails
@@ -45,7 +46,7 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
             theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
             link_pairs, vertex_pairs, x_ref, rest_lengths, row, head_theta, head_force, controlled,
             command_force, command_vertical, xi_head, forces, energies, torques, tw_scratch,
-            rhs, cg, pdiag, pscratch):
+            rhs, cg, pdiag, pscratch, blocks):
     """One step of length ``dt`` from (x, v, a) and the twist state into the ``*_b`` buffers.
 
     The state arrays are only read. Returns (status, link pairs, vertex pairs, rebuilt,
@@ -97,9 +98,24 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
         fa, fb, coef = friction_pairs(xb, new_link, C.h_friction, C.rest_length, C.box)
     else:
         fa, fb, coef = _EMPTY_I, _EMPTY_I, np.zeros(0)
-    iters = it.solve_velocity(C.integrator, C.mass, c_prime, inv_denom, diag, off,
-                              friction_scale, C.tol, C.max_iter, C.sweeps, v, a, forces, dt,
-                              fa, fb, coef, rhs, cg, pdiag, pscratch, vb)
+    if C.stiff_theta > 0.0:
+        # the stiff terms linearly implicit (Fidelity.stiff_terms): K at the new positions
+        # the step's displacement xb - x tells which pairs are closing in (into ``rhs``, free
+        # until the solve fills it)
+        for w in range(x.shape[0]):
+            for i in range(x.shape[1]):
+                for c in range(3):
+                    rhs[w, i, c] = xb[w, i, c] - x[w, i, c]
+        springs, tangents, sflat, sweights, snormal, sstiff, n_stiff = fc.stiffness_terms(
+            xb, rest_lengths, C, new_link, new_vertex, rhs)
+        iters = it.solve_velocity_stiff(C.integrator, C.mass, diag, off, friction_scale,
+                                        C.stiff_theta, C.tol, C.max_iter, C.sweeps, v, a,
+                                        forces, dt, fa, fb, coef, springs, tangents, sflat,
+                                        sweights, snormal, sstiff, n_stiff, rhs, cg, blocks, vb)
+    else:
+        iters = it.solve_velocity(C.integrator, C.mass, c_prime, inv_denom, diag, off,
+                                  friction_scale, C.tol, C.max_iter, C.sweeps, v, a, forces, dt,
+                                  fa, fb, coef, rhs, cg, pdiag, pscratch, vb)
     if not it.finish_step(vb, v, a, dt, ab):
         return NOT_FINITE, new_link, new_vertex, rebuilt, iters
     if C.twist_on:
@@ -134,7 +150,7 @@ def _in_pieces(C, n, dt_piece, c_prime, inv_denom, diag, off, friction_scale, st
                xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
                link, vertex, x_ref, rest_lengths, row, head_theta, head_force, controlled,
                cmd_force, cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
-               pdiag, pscratch):
+               pdiag, pscratch, blocks):
     """The step as ``n`` pieces of ``dt_piece`` from the state (only read) into the buffers,
     with the step's random numbers held over the pieces (the factorisation passed is for
     ``dt_piece``). Returns (status, link pairs, vertex pairs, CG iterations, the positions of
@@ -152,7 +168,7 @@ def _in_pieces(C, n, dt_piece, c_prime, inv_denom, diag, off, friction_scale, st
             theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
             ls, vps, xr, rest_lengths, row, head_theta, head_force, controlled, cmd_force,
             cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
-            pdiag, pscratch)
+            pdiag, pscratch, blocks)
         if status != OK:
             break
         xs[:] = xb
@@ -200,6 +216,7 @@ def run_world(S, W, C, k, n_steps):
     forces, energies, torques = W.forces[k], W.energies[k], W.torques[k]
     tw_scratch, xi_head = W.twist_scratch[k], W.xi_head[k]
     rhs, cg, pdiag, pscratch = W.rhs[k], W.cg[k], W.pdiag[k], W.pscratch[k]
+    blocks = W.blocks[k]
     x_ref = S.x_ref[k]
     rest_lengths = S.rest_lengths[k]
     head_theta, head_sign, head_force = S.head_theta[k], S.head_sign[k], S.head_force[k]
@@ -238,7 +255,7 @@ def run_world(S, W, C, k, n_steps):
                 theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
                 link, vertex, x_ref, rest_lengths, row, head_theta, head_force, controlled,
                 cmd_force, cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
-                pdiag, pscratch)
+                pdiag, pscratch, blocks)
             pieced = False
             xr_keep = x_ref
         else:
@@ -249,7 +266,7 @@ def run_world(S, W, C, k, n_steps):
                 xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
                 link, vertex, x_ref, rest_lengths, row, head_theta, head_force, controlled,
                 cmd_force, cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
-                pdiag, pscratch)
+                pdiag, pscratch, blocks)
             rebuilt = True
             pieced = True
         retried = False
@@ -264,7 +281,7 @@ def run_world(S, W, C, k, n_steps):
                 xb, vb, ab, theta_b, omega_b, alpha_b, tangent_b, director_b, ref_twist_b,
                 link, vertex, x_ref, rest_lengths, row, head_theta, head_force, controlled,
                 cmd_force, cmd_vertical, xi_head, forces, energies, torques, tw_scratch, rhs, cg,
-                pdiag, pscratch)
+                pdiag, pscratch, blocks)
             rebuilt = True
             pieced = True
         if status != OK:
@@ -326,10 +343,29 @@ def start_world(S, W, C, k):
         fc.twist_torques(x, S.twist_angle[k, p], S.reference_twist[k, p], forces, torques,
                          W.energies[k], C)
     a = S.a[k, p]
-    for w in range(x.shape[0]):
-        for i in range(x.shape[1]):
-            for c in range(3):
-                a[w, i, c] = forces[w, i, c] / C.mass[i]
+    if C.stiff_theta > 0.0:
+        # the scheme's own a_0 = (M + theta dt^2 K / 2)^-1 F(x_0) at rest, from the recurrence
+        # M a = F - C v - theta dt K (v + dt a / 2): M^-1 F would throw a vertex pressed into a
+        # stiff wall or contact (theta dt^2/2) (omega dt)^2 times past it in the first step
+        dt = C.dt / C.pieces
+        zero = np.zeros_like(x)
+        springs, tangents, sflat, sweights, snormal, sstiff, n_stiff = fc.stiffness_terms(
+            x, S.rest_lengths[k], C, link, vertex, zero)
+        empty_f = np.zeros(0)
+        it.solve_velocity_stiff(0, C.mass, C.mass.copy(), np.zeros(x.shape[1] - 1), 0.0,
+                                0.5 * C.stiff_theta, 1e-12, C.max_iter, C.sweeps, zero, zero,
+                                forces, dt, _EMPTY_I, _EMPTY_I, empty_f, springs, tangents,
+                                sflat, sweights, snormal, sstiff, n_stiff, W.rhs[k], W.cg[k],
+                                W.blocks[k], a)
+        for w in range(x.shape[0]):
+            for i in range(x.shape[1]):
+                for c in range(3):
+                    a[w, i, c] *= 2.0 / dt
+    else:
+        for w in range(x.shape[0]):
+            for i in range(x.shape[1]):
+                for c in range(3):
+                    a[w, i, c] = forces[w, i, c] / C.mass[i]
     if C.twist_on:
         alpha_w = S.twist_acceleration[k, p]
         for w in range(torques.shape[0]):
