@@ -28,8 +28,9 @@ PEER_DT = {8: 8e-4, 30: 7e-4}
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 
 
-def our_rtf(n_worms: int, fidelity: str, T: float) -> float:
-    """Real-time factor of one run (the simulator is built and compiled before the clock)."""
+def our_rtf(n_worms: int, fidelity, T: float) -> float:
+    """Real-time factor of one run (the simulator is built and compiled before the clock);
+    ``fidelity`` a preset name or a `Fidelity`."""
     from wormenv.sim import Simulator
 
     sim = Simulator.from_preset("paper-slow", ic=f"{n_worms}_worms", fidelity=fidelity, seed=0)
@@ -61,7 +62,18 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--worms", type=int, nargs="+", default=[8, 30])
     ap.add_argument("--fidelities", nargs="+", default=["paper", "fast"])
+    ap.add_argument("--variants", default="{}",
+                    help='JSON object of extra rows, label -> {"base": preset, field: value}, '
+                         'e.g. \'{"paper implicit x4": {"base": "paper", "dt_factor": 4.0, '
+                         '"stiff_terms": "linear-implicit", "walls": "soft"}}\'')
     args = ap.parse_args(argv)
+    from wormenv._validate import parse_json_object
+    from wormenv.sim.fidelity import as_fidelity
+
+    runs = {f: f for f in args.fidelities}
+    for label, spec in parse_json_object("--variants", args.variants).items():
+        spec = dict(spec)
+        runs[label] = as_fidelity(spec.pop("base", "paper")).replace(**spec)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     have_peer = Path(args.peer_python).exists() and (SHARED / "peers").is_dir()
     if not have_peer:
@@ -70,14 +82,14 @@ def main(argv=None) -> int:
     print("| worms | ours | our RTF (best) | MuJoCo RTF (best) | ours / MuJoCo |")
     print("| ---: | --- | ---: | ---: | ---: |")
     for n in args.worms:
-        ours = {f: 0.0 for f in args.fidelities}
+        ours = {f: 0.0 for f in runs}
         peer = 0.0
         for _ in range(args.repeats):
-            for f in args.fidelities:
-                ours[f] = max(ours[f], our_rtf(n, f, args.T))
+            for f, fid in runs.items():
+                ours[f] = max(ours[f], our_rtf(n, fid, args.T))
             if have_peer:
                 peer = max(peer, peer_rtf(args.peer_python, n, args.T))
-        for f in args.fidelities:
+        for f in runs:
             ratio = f"{ours[f] / peer:.2f}" if peer else "-"
             print(f"| {n} | {f} | {ours[f]:.3f} | {peer:.3f} | {ratio} |", flush=True)
     print(f"load average at end: {os.getloadavg()[0]:.1f}")

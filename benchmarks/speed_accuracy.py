@@ -122,6 +122,8 @@ class Row:
 _PAPER = FIDELITY_PRESETS["paper"]
 _OTHER_WALLS = "soft" if getattr(_PAPER, "walls", "soft") == "projection" else "projection"
 
+_IMPLICIT = {"stiff_terms": "linear-implicit", "walls": "soft", "solver_tol": 1e-4}
+
 ROWS = [
     Row("reference", "reference", {"dt_factor": 0.5}, priority=0, verdict_priority=3,
         note="paper at dt / 2: the reference"),
@@ -155,6 +157,15 @@ ROWS = [
         {"n_edges": 20, "dt_factor": 2.0, "integrator": "implicit-lagged",
          "noise_distribution": "uniform"}, beyond_bound=True, priority=3, verdict_priority=2),
     Row("fast preset", "candidate", {}, base="fast", priority=3, verdict_priority=2),
+    # the stiff terms linearly implicit (Fidelity.stiff_terms): whole steps of 2-8 dt; with
+    # soft walls, whose stiffness is in the solve (the projection is not), and the CG to 1e-4
+    Row("implicit x2 + soft walls", "candidate", _IMPLICIT | {"dt_factor": 2.0}, priority=1,
+        verdict_priority=2),
+    Row("implicit x4 + soft walls", "candidate", _IMPLICIT | {"dt_factor": 4.0}, priority=1,
+        verdict_priority=1),
+    Row("implicit x8 + soft walls", "candidate", _IMPLICIT | {"dt_factor": 8.0}, priority=3),
+    Row("fast + implicit x4", "candidate", _IMPLICIT | {"dt_factor": 4.0}, base="fast",
+        priority=3, verdict_priority=2),
     Row("segment contact, dt/2", "model", {"contact_model": "segment", "dt_factor": 0.5},
         priority=2),
     Row("no link contact", "model", {"contact_model": "none"}, priority=2),
