@@ -127,12 +127,18 @@ def test_paper_preset_is_the_authors_choice_of_each():
             paper.twist, paper.twist_length, paper.walls, paper.bending) == (
         "concatenated", "dot", "random-heading", "initial", True, "voronoi", "projection",
         "turning-angle")
-    # the other presets keep the project's forms (the environments were measured with them)
-    for name in ("fast", "accurate"):
-        other = FIDELITY_PRESETS[name]
-        assert (other.end_force, other.vertex_weight, other.drive_start, other.rest_lengths,
-                other.twist_length, other.walls) == (
-            "split", "product", "head-tangent", "uniform", "rest", "soft")
+    # fast is the authors' model with cheaper numerics and no twist (docs/speed_accuracy.md:
+    # 16 seeds of the 8-worm run and the 30-worm verdicts within paper's)
+    fast = FIDELITY_PRESETS["fast"]
+    assert fast.replace(integrator=paper.integrator, noise_distribution=paper.noise_distribution,
+                        twist=True, name="paper") == paper
+    assert (fast.integrator, fast.noise_distribution, fast.twist) == (
+        "implicit-lagged", "uniform", False)
+    # accurate keeps the project's forms with closest-point contact
+    other = FIDELITY_PRESETS["accurate"]
+    assert (other.end_force, other.vertex_weight, other.drive_start, other.rest_lengths,
+            other.twist_length, other.walls) == (
+        "split", "product", "head-tangent", "uniform", "rest", "soft")
     with pytest.raises(ValueError, match="end_force"):
         Fidelity(end_force="joined")
 

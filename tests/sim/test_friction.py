@@ -196,3 +196,22 @@ def test_friction_range_is_checked():
         Fidelity(friction_range=0.0)
     with pytest.raises(ValueError, match="friction_range"):
         Fidelity(friction_range=float("nan"))
+
+
+def test_accurate_uses_the_documented_calibrated_friction_range():
+    """The friction range of closest-point contact was calibrated on the 8-worm run
+    (docs/speed_accuracy.md states the value it found); `accurate` must use that value, and
+    beyond the authors' range (at 1 segment contact does not tangle)."""
+    import re
+    from pathlib import Path
+
+    from wormenv.sim.fidelity import FIDELITY_PRESETS, SEGMENT_FRICTION_RANGE
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "speed_accuracy.md").read_text()
+    found = re.findall(r"calibrated `friction_range` = ([0-9.]+)", text)
+    assert found, "docs/speed_accuracy.md no longer states the calibrated friction range"
+    accurate = FIDELITY_PRESETS["accurate"]
+    assert accurate.contact_model == "segment"
+    assert {float(v) for v in found} == {accurate.friction_range} == {SEGMENT_FRICTION_RANGE}
+    assert accurate.friction_range > 1.0
+    assert FIDELITY_PRESETS["paper"].friction_range == FIDELITY_PRESETS["fast"].friction_range == 1.0

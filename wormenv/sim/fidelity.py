@@ -5,8 +5,10 @@ contact, the link-link contact model, noise), the discretisation (edges per worm
 stepping (a factor on the preset's dt and the velocity solver). Three presets run from cheap to
 careful:
 
-- ``fast``: the authors' model with friction lagged by one step (one block-tridiagonal solve
-  per step, no iteration) and uniform instead of Gaussian force-noise impulses; for RL.
+- ``fast``: ``paper``'s model without dynamic twist, with friction lagged by one step (one
+  block-tridiagonal solve per step, no iteration) and uniform instead of Gaussian force-noise
+  impulses; for RL (2.2x ``paper`` per simulated second on 8 worms, its statistics within
+  paper's: docs/speed_accuracy.md).
 - ``paper``: the authors' model and scheme: link-link contact as they coded it (midpoint
   distance, weight |e_i . e_j|, their end rule ``concatenated``: each worm end takes half of
   its end link's force, only the first and last vertex of all worms joined end to end the
@@ -16,7 +18,9 @@ careful:
   implicit in the new velocity solved by conjugate gradients to a tolerance. docs/sim.md has
   the 16-seed effect of each choice.
 - ``accurate``: closest-point (``segment``) contact that does not let worms pass through each
-  other, half the time step, a tighter solver tolerance, and dynamic twist (eq. 6b).
+  other with friction reaching 1.03 x 2 h_eff (``SEGMENT_FRICTION_RANGE``, calibrated so that
+  the 8-worm run tangles as under ``paper``), half the time step, a tighter solver tolerance,
+  and dynamic twist (eq. 6b).
 """
 from __future__ import annotations
 
@@ -208,13 +212,24 @@ class Fidelity:
         return cls(**data)
 
 
+# Closest-point contact holds worms ~2 h_eff apart where the soft paper contact lets them
+# overlap, so at the authors' range friction barely grips and the 8-worm gamma = 2 run does not
+# tangle; at this range (midpoints within 2.575 h = 1.29 mm) it tangles as `paper` does
+# (seeds 0-7, 2026-12-24: docs/speed_accuracy.md, "Closest-point contact: the friction range").
+SEGMENT_FRICTION_RANGE = 1.03
+
+_PAPER = Fidelity(bending="turning-angle", end_force="concatenated", vertex_weight="dot",
+                  drive_start="random-heading", rest_lengths="initial", twist=True,
+                  twist_length="voronoi", walls="projection", name="paper")
+
 FIDELITY_PRESETS = {
-    "fast": Fidelity(integrator="implicit-lagged", noise_distribution="uniform", name="fast"),
-    "paper": Fidelity(bending="turning-angle", end_force="concatenated", vertex_weight="dot",
-                      drive_start="random-heading", rest_lengths="initial", twist=True,
-                      twist_length="voronoi", walls="projection", name="paper"),
+    # the authors' model with cheaper numerics and no twist (docs/speed_accuracy.md, "`fast` on
+    # the authors' model": 16 seeds of the 8-worm run and the 30-worm verdicts within paper's)
+    "fast": _PAPER.replace(integrator="implicit-lagged", noise_distribution="uniform",
+                           twist=False, name="fast"),
+    "paper": _PAPER,
     "accurate": Fidelity(contact_model="segment", dt_factor=0.5, solver_tol=1e-10,
-                         twist=True, name="accurate"),
+                         twist=True, friction_range=SEGMENT_FRICTION_RANGE, name="accurate"),
 }
 
 
