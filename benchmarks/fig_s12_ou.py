@@ -222,6 +222,25 @@ def simulate(case: Case, drive: str, seed: int, alpha_t: float, fidelity: str = 
     return result, sim.positions
 
 
+def free_speed(case: Case, fidelity: str = "paper", alpha_t: float = 40.0) -> float:
+    """v_0 of Fig. S12C: the mean head speed of one worm of the case's start with the constant q,
+    no noise (the fidelity's ``noise`` off: D_b, D_tw, D_R, D_F) and no other worms, over
+    alpha t in [5, alpha_t], from head displacements over alpha dt = 0.08 as in the runs."""
+    from wormenv.params import preset
+    from wormenv.sim import Simulator
+    from wormenv.sim.fidelity import FIDELITY_PRESETS
+    from wormenv.sim.initial import named_initial_condition
+
+    params = preset(case.preset, drive__gamma=case.gamma)
+    one = named_initial_condition(case.ic, params.worm).positions[:1]
+    sim = Simulator(params, one, scene="free", seed=0,
+                    fidelity=FIDELITY_PRESETS[fidelity].replace(noise=False))
+    alpha = params.drive.alpha
+    traj = sim.run(alpha_t / alpha, record_every=SPEED_ALPHA_DT / alpha)
+    speeds = traj.head_speeds()[:, 0]
+    return float(speeds[traj.times[1:] * alpha >= 5.0].mean())
+
+
 def load_run(out: Path, config: dict):
     path = out / "runs" / f"{run_key(config)}.json"
     if not path.is_file():
@@ -346,7 +365,7 @@ def fmt(pair, digits=2) -> str:
     return f"{m:.{digits}f}" + (f" +- {e:.{digits}f}" if np.isfinite(e) else "")
 
 
-def summarise(records) -> list[dict]:
+def summarise(records, fidelity: str = "paper") -> list[dict]:
     rows = []
     for name, case in CASES.items():
         if not any(r["config"]["case"]["name"] == name for r in records):
@@ -358,6 +377,7 @@ def summarise(records) -> list[dict]:
             "phi_over_alpha": case.phi_over_alpha, "alpha_t": alpha_t,
             "window": late_window(alpha_t),
             "v": paired(records, name, lambda r: r["result"]["speed"]["mean"]),
+            "v_0": free_speed(case, fidelity),
             "std_over_mean": paired(records, name, speed_ratio),
             "Q_std_over_mean": paired(records, name, q_ratio),
             "R": paired(records, name, loop_number),
@@ -373,15 +393,16 @@ def summarise(records) -> list[dict]:
 
 
 def table_text(rows) -> str:
-    head = ("| case (panel) | seeds | v mm/s const / OU | R const | std/mean of v: const / OU "
+    head = ("| case (panel) | seeds | v mm/s const / OU | v_0 mm/s | R const | std/mean of v: const / OU "
             "| std/mean of Q (OU) | T_c^e vertex: const / OU | OU - const (s.e.) "
             "| T_c^e segment: const / OU | T_f at 200: const / OU |")
-    lines = [head, "|" + " --- |" * 10]
+    lines = [head, "|" + " --- |" * 11]
     for r in rows:
         lines.append(
             f"| {r['case']} ({r['panel']}, gamma = {r['gamma']:g}, phi/alpha = "
             f"{r['phi_over_alpha']:g}) | {','.join(map(str, r['T_c_e']['seeds']))} "
-            f"| {fmt(r['v']['const'], 1)} / {fmt(r['v']['ou'], 1)} | {fmt(r['R']['const'])} "
+            f"| {fmt(r['v']['const'], 1)} / {fmt(r['v']['ou'], 1)} | {r['v_0']:.1f} "
+            f"| {fmt(r['R']['const'])} "
             f"| {fmt(r['std_over_mean']['const'])} / {fmt(r['std_over_mean']['ou'])} "
             f"| {fmt(r['Q_std_over_mean']['ou'], 3)} "
             f"| {fmt(r['T_c_e']['const'])} / {fmt(r['T_c_e']['ou'])} | {fmt(r['T_c_e']['diff'])} "
@@ -448,7 +469,8 @@ def plots(records, img_dir: Path, stem: str = "fig_s12") -> list[Path]:
         ax.set_title(f"({panel}) {speed} worms, phi/alpha = "
                      f"{CASES[f'{speed}_tangling'].phi_over_alpha:g}", fontsize=8)
         ax.set_xlabel("alpha t")
-        ax.legend(fontsize=6)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6)
     axes[0][0].set_ylabel("T_c (r = 1.25 h, vertex)")
     fig.tight_layout()
     p = img_dir / f"{stem}_tc.png"
@@ -474,12 +496,12 @@ def budget_text(records) -> str:
 
 
 def report(records, out: Path, img_dir: Path | None = None, quiet: bool = False) -> dict:
-    rows = summarise(records)
+    rows = summarise(records, records[0]["config"]["fidelity"] if records else "paper")
     text = table_text(rows)
     summary = {"rows": rows, "budget": budget_text(records)}
     write_atomic(out / "summary.json", json.dumps(summary, indent=1, default=float))
     write_atomic(out / "table.md", text + "\n")
-    if img_dir is not None:
+    if img_dir is not None and records:
         summary["plots"] = [str(p) for p in plots(records, img_dir)]
     if not quiet:
         print(text)

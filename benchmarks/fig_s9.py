@@ -13,11 +13,13 @@
   the end states of those runs (all 30 worms, and the largest cluster of worms touching at
   r = 1.25 h, as the authors cut their 21-worm tangle of Fig. S9C from the run of (A)), beside
   the authors' 21-worm tangle (T_c = 4.8 at 1.25 h in Fig. S9C), with the vertex and the
-  segment contact test (docs/topology.md).
+  segment contact test (docs/topology.md). Also the end states of the fast tangling gait
+  (gamma = 2, ``paper-fast``) run from the authors' tangle for alpha t = 300: a tangle our
+  simulator has kept tangled, where the slow 30-worm runs may not tangle at all.
 
-The runs are `benchmarks.fig_s12_ou`'s ``slow_tangling`` runs with the constant q (the same
-cache, ``out/fig_s12_ou/runs``): whatever that benchmark has run is reused, the rest is run
-here, resumable per seed.
+The runs are `benchmarks.fig_s12_ou`'s ``slow_tangling`` and ``fast_tangling`` runs with the
+constant q (the same cache, ``out/fig_s12_ou/runs``): whatever that benchmark has run is
+reused, the rest is run here, resumable per seed.
 
     python -m benchmarks.fig_s9 --seeds 0..3                  # run what is missing, report
     python -m benchmarks.fig_s9 --quick                       # seed 0, alpha t = 20
@@ -33,7 +35,11 @@ import numpy as np
 from benchmarks import fig_s12_ou as s12
 
 REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "tangle_code"
-CASE = "slow_tangling"
+CASE = "slow_tangling"                      # Fig. S9A's run (Fig. 4D, middle column)
+#: end states for (E): the run of (A), and the fast tangling gait (gamma = 2) run from the
+#: authors' 21-worm tangle for alpha t = 300 (Fig. 4D, right column)
+E_CASES = (CASE, "fast_tangling")
+LABEL = {CASE: "slow, 30 worms", "fast_tangling": "fast, 21-worm tangle"}
 H = 0.5                                     # worm radius h, mm (WormParams().radius)
 R_EFF_H = 1.25                              # h_eff / h: the tube radius of T_c
 RMAX_H = 2.5
@@ -106,13 +112,15 @@ def authors() -> dict | None:
 
 def ours(records, out: Path) -> list[dict]:
     rows = []
-    for rec in sorted(records, key=lambda r: r["config"]["seed"]):
+    for rec in sorted(records, key=lambda r: (E_CASES.index(r["config"]["case"]["name"]),
+                                              r["config"]["seed"])):
         if rec["result"]["status"] != "ok":
             continue
         res = rec["result"]
         x = s12.end_state(out, rec)
         cluster = touching_cluster(x)
-        row = {"seed": rec["config"]["seed"], "alpha_t_end": res["alpha_t_end"],
+        row = {"case": rec["config"]["case"]["name"], "seed": rec["config"]["seed"],
+               "alpha_t_end": res["alpha_t_end"],
                "alpha_t": res["series"]["alpha_t"], "l_0": res["series"]["l_0"],
                "v": res["speed"]["mean"], "cluster_size": int(len(cluster)), "n_worms": len(x),
                **spacing_summary(res["series"]["alpha_t"], res["series"]["l_0"],
@@ -134,16 +142,19 @@ def tables(rows, ref) -> str:
     lines = ["(A) tangle spacing, eq. 17 (l = <l_0> over alpha t in [50, 100])", "",
              "| run | l (mm) | l / h | R = v / (alpha l) | l_0 over alpha t > 200 (mm) | "
              "l_0 range (mm) |", "|" + " --- |" * 6]
-    for r in rows:
-        lines.append(f"| ours, seed {r['seed']} (30 worms, v = {r['v']:.0f} mm/s) | {_f(r['l'])} "
-                     f"| {_f(r['l_h'], 1)} | {_f(r['R'])} | {_f(r['l_late'])} "
-                     f"| {_f(r['l_min'])}-{_f(r['l_max'])} |")
-    if rows:
-        ls = np.array([r["l"] for r in rows])
-        rs = np.array([r["R"] for r in rows])
-        se = (lambda a: a.std(ddof=1) / np.sqrt(a.size) if a.size > 1 else float("nan"))
-        lines.append(f"| ours, mean +- s.e. ({len(rows)} seeds) | {ls.mean():.2f} +- {_f(se(ls))} "
-                     f"| {ls.mean() / H:.1f} | {rs.mean():.2f} +- {_f(se(rs))} | | |")
+    se = (lambda a: a.std(ddof=1) / np.sqrt(a.size) if a.size > 1 else float("nan"))
+    for case in E_CASES:
+        mine = [r for r in rows if r["case"] == case]
+        for r in mine:
+            lines.append(f"| ours, {LABEL[case]}, seed {r['seed']} (v = {r['v']:.0f} mm/s) "
+                         f"| {_f(r['l'])} | {_f(r['l_h'], 1)} | {_f(r['R'])} | {_f(r['l_late'])} "
+                         f"| {_f(r['l_min'])}-{_f(r['l_max'])} |")
+        if mine:
+            ls = np.array([r["l"] for r in mine])
+            rs = np.array([r["R"] for r in mine])
+            lines.append(f"| **ours, {LABEL[case]}, mean +- s.e. ({len(mine)} seeds)** "
+                         f"| {ls.mean():.2f} +- {_f(se(ls))} | {ls.mean() / H:.1f} "
+                         f"| {rs.mean():.2f} +- {_f(se(rs))} | | |")
     if ref:
         st = ref["stored"]
         lines.append(f"| authors' stored 8-worm run (gamma = 2, 110 mm/s) | {_f(st['l'])} "
@@ -166,18 +177,20 @@ def tables(rows, ref) -> str:
                 + " | ".join(f"{at[f]:.2f}" for f in RADII_H) + " |")
 
     for d in DISTANCES:
-        for label in ("cluster", "all"):
-            for r in rows:
-                n = r["cluster_size"] if label == "cluster" else r["n_worms"]
+        for case in E_CASES:
+            mine = [r for r in rows if r["case"] == case]
+            for label in ("cluster", "all"):
                 what = "largest touching cluster" if label == "cluster" else "all worms"
-                lines.append(row_text(f"ours, seed {r['seed']}, end (alpha t = "
-                                      f"{r['alpha_t_end']:.0f}), {what}", d, n,
-                                      r[f"{label}_{d}"]["at"]))
-            if len(rows) > 1:
-                mean = {f: float(np.mean([r[f"{label}_{d}"]["at"][f] for r in rows]))
-                        for f in RADII_H}
-                what = "largest touching cluster" if label == "cluster" else "all worms"
-                lines.append(row_text(f"**ours, mean of {len(rows)} seeds, {what}**", d, "", mean))
+                for r in mine:
+                    n = r["cluster_size"] if label == "cluster" else r["n_worms"]
+                    lines.append(row_text(f"ours, {LABEL[case]}, seed {r['seed']}, end (alpha t = "
+                                          f"{r['alpha_t_end']:.0f}), {what}", d, n,
+                                          r[f"{label}_{d}"]["at"]))
+                if len(mine) > 1:
+                    mean = {f: float(np.mean([r[f"{label}_{d}"]["at"][f] for r in mine]))
+                            for f in RADII_H}
+                    lines.append(row_text(f"**ours, {LABEL[case]}, mean of {len(mine)} seeds, "
+                                          f"{what}**", d, "", mean))
         if ref:
             lines.append(row_text("**authors' 21-worm tangle**", d, ref["tangle"]["n_worms"],
                                   ref["tangle"][d]["at"]))
@@ -192,7 +205,7 @@ def plots(rows, ref, img_dir: Path) -> list[Path]:
 
     img_dir.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(5.0, 3.0))
-    for r in rows:
+    for r in (r for r in rows if r["case"] == CASE):
         ax.plot(r["alpha_t"], np.asarray(r["l_0"]) / H, lw=0.8, alpha=0.7,
                 label=f"ours, seed {r['seed']} (l = {r['l_h']:.1f} h)")
     if ref:
@@ -216,8 +229,10 @@ def plots(rows, ref, img_dir: Path) -> list[Path]:
     for ax, d in zip(axes, DISTANCES):
         for r in rows:
             c = r[f"cluster_{d}"]
-            ax.step(np.asarray(c["radii"]) / H, c["t_c"], where="post", lw=0.8, alpha=0.7,
-                    label=f"ours s{r['seed']}, {r['cluster_size']}-worm cluster")
+            ax.step(np.asarray(c["radii"]) / H, c["t_c"], where="post", lw=0.8, alpha=0.8,
+                    ls="-" if r["case"] == CASE else "--",
+                    label=f"{LABEL[r['case']].split(',')[0]} s{r['seed']}: "
+                          f"{r['cluster_size']}-worm cluster")
         if ref:
             t = ref["tangle"][d]
             ax.step(np.asarray(t["radii"]) / H, t["t_c"], where="post", color="k", lw=1.4,
@@ -254,7 +269,7 @@ def main(argv=None) -> int:
     if not alpha_t > s12.SPEED_START:
         raise ValueError(f"alpha_t must be > {s12.SPEED_START:g}, got {alpha_t:g}")
     out = Path(args.out)
-    configs = s12.plan([CASE], ["const"], seeds, alpha_t, args.fidelity)
+    configs = s12.plan(list(E_CASES), ["const"], seeds, alpha_t, args.fidelity)
     if args.report_only:
         records = [r for r in (s12.load_run(out, c) for c in configs) if r is not None]
     else:

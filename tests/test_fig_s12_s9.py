@@ -85,24 +85,29 @@ def test_fig_s9_quick(tmp_path):
     assert fig_s9.main(["--seeds", "0", "--alpha-t", "12", "--out", str(tmp_path),
                         "--no-progress"]) == 0
     summary = json.loads((tmp_path / "fig_s9.json").read_text())
-    (row,) = summary["ours"]
-    l0 = np.asarray(row["l_0"])
-    assert l0.size >= 6 and np.all(np.isfinite(l0)) and np.all(l0 > 0)
-    # l_0 is at least the contact distance and below the dish size
-    assert np.all(l0 > 0.5) and np.all(l0 < 100.0)
-    record = s12.load_run(tmp_path, s12.plan([fig_s9.CASE], ["const"], [0], 12.0, "paper")[0])
-    x = s12.end_state(tmp_path, record)
-    assert l0[-1] == pytest.approx(tangle_spacing(x))
-    cluster = fig_s9.touching_cluster(x)
-    assert row["cluster_size"] == len(cluster) and 1 <= len(cluster) <= 30
-    for label, curves in (("all", x), ("cluster", x[cluster])):
-        for d in fig_s9.DISTANCES:
-            tc = row[f"{label}_{d}"]
-            t, radii = np.asarray(tc["t_c"]), np.asarray(tc["radii"])
-            assert np.all(np.diff(t) >= 0) and np.all(np.diff(radii) >= 0)   # non-decreasing
-            for f in (1.0, 1.25, 2.0):                       # the staircase is T_c at each r
-                want = tangle_stats(curves, f * fig_s9.H, distance=d).total_contact_link
-                assert tc["at"][str(f)] == pytest.approx(want, abs=1e-9)
+    assert [r["case"] for r in summary["ours"]] == list(fig_s9.E_CASES)
+    for row in summary["ours"]:
+        l0 = np.asarray(row["l_0"])
+        assert l0.size >= 6 and np.all(np.isfinite(l0)) and np.all(l0 > 0)
+        # l_0 is at least the contact distance and below the dish size
+        assert np.all(l0 > 0.5) and np.all(l0 < 100.0)
+        config = s12.plan([row["case"]], ["const"], [0], 12.0, "paper")[0]
+        x = s12.end_state(tmp_path, s12.load_run(tmp_path, config))
+        assert l0[-1] == pytest.approx(tangle_spacing(x))
+        cluster = fig_s9.touching_cluster(x)
+        assert row["cluster_size"] == len(cluster) and 1 <= len(cluster) <= len(x)
+        for label, curves in (("all", x), ("cluster", x[cluster])):
+            for d in fig_s9.DISTANCES:
+                tc = row[f"{label}_{d}"]
+                t, radii = np.asarray(tc["t_c"]), np.asarray(tc["radii"])
+                assert np.all(np.diff(t) >= 0) and np.all(np.diff(radii) >= 0)  # non-decreasing
+                for f in (1.0, 1.25, 2.0):                   # the staircase is T_c at each r
+                    want = tangle_stats(curves, f * fig_s9.H, distance=d).total_contact_link
+                    assert tc["at"][str(f)] == pytest.approx(want, abs=1e-9)
+    fast = summary["ours"][1]
+    # the fast gait starts from the authors' tangle: its l_0 starts at eq. 17 of that tangle
+    assert fast["l_0"][0] == pytest.approx(3.94, abs=0.01)
+    assert fast["all_vertex"]["at"]["1.25"] > 2.0            # and it is still tangled
     ref = summary["authors"]
     if ref is not None:                                      # ../shared/reference present
         assert ref["tangle"]["vertex"]["at"]["1.25"] == pytest.approx(4.775, abs=0.005)
