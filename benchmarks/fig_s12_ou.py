@@ -79,6 +79,13 @@ CASES = {c.name: c for c in (
     Case("fast_untangling", "paper-fast", "21_worms_tangled_IC", 0.2, 0.05, "E", "untangling"),
 )}
 DRIVES = ("const", "ou")
+#: runs that other reproductions share this cache for (not Fig. S12's): the 30-worm
+#: tangling gait at the paper-slow head force (110 mm/s, R ~ 2.2), which tangles in the
+#: Fig. S10/S11 sweep (docs/sweep.md) where the 160 mm/s runs may not; `benchmarks.fig_s9`.
+EXTRA_CASES = {c.name: c for c in (
+    Case("paper_slow_tangling", "paper-slow", "30_worms", 1.0, 1.6, "-", "tangling"),
+)}
+ALL_CASES = {**CASES, **EXTRA_CASES}
 
 # The supplement's numbers for these panels (sec. 2.5, 3, 3.1; Fig. 4D, S10, S12).
 SUPPLEMENT = {
@@ -257,7 +264,7 @@ def end_state(out: Path, record: dict) -> np.ndarray:
 
 def plan(cases, drives, seeds, alpha_t, fidelity) -> list[dict]:
     """Seed-major order, so a budget cut short leaves whole seeds (both drives of a case)."""
-    return [run_config(CASES[c], d, s, alpha_t, fidelity)
+    return [run_config(ALL_CASES[c], d, s, alpha_t, fidelity)
             for s in seeds for c in cases for d in drives]
 
 
@@ -269,7 +276,7 @@ def run_all(configs, out: Path, progress: bool = True) -> list[dict]:
     bar = tqdm(total=len(todo), unit="run", desc="fig_s12_ou", disable=not progress,
                mininterval=5.0 if sys.stderr.isatty() else 60.0, dynamic_ncols=True)
     for config in todo:
-        case = CASES[config["case"]["name"]]
+        case = ALL_CASES[config["case"]["name"]]
         label = f"{case.name} {config['drive']} seed {config['seed']}"
         bar.set_postfix_str(label)
         start = datetime.now(timezone.utc).isoformat(timespec="seconds")
@@ -348,14 +355,19 @@ def q_ratio(record: dict) -> float:
 
 
 def loop_number(record: dict) -> float:
-    """R = v / (alpha l), l = <l_0> over alpha t in [50, 100] (sec. 2.4.4), else the first half."""
+    """R = v / (alpha l) with l as sec. 2.4.4 takes it: eq. 17 on the start for runs from a
+    tangle (the fast runs), else <l_0> over alpha t in [50, 100] (short runs: the first half)."""
     s = record["result"]["series"]
     at, l0 = np.asarray(s["alpha_t"]), np.asarray(s["l_0"])
-    mask = (at >= 50) & (at <= 100)
-    if not mask.any():
-        mask = at <= at[-1] / 2
+    if record["config"]["case"]["ic"] == "21_worms_tangled_IC":
+        ell = float(l0[0])
+    else:
+        mask = (at >= 50) & (at <= 100)
+        if not mask.any():
+            mask = at <= at[-1] / 2
+        ell = float(l0[mask].mean())
     res = record["result"]
-    return res["speed"]["mean"] / (res["alpha"] * float(l0[mask].mean()))
+    return res["speed"]["mean"] / (res["alpha"] * ell)
 
 
 def fmt(pair, digits=2) -> str:
@@ -394,9 +406,9 @@ def summarise(records, fidelity: str = "paper") -> list[dict]:
 
 def table_text(rows) -> str:
     head = ("| case (panel) | seeds | v mm/s const / OU | v_0 mm/s | R const | std/mean of v: const / OU "
-            "| std/mean of Q (OU) | T_c^e vertex: const / OU | OU - const (s.e.) "
+            "| OU - const | std/mean of Q (OU) | T_c^e vertex: const / OU | OU - const (s.e.) "
             "| T_c^e segment: const / OU | T_f at 200: const / OU |")
-    lines = [head, "|" + " --- |" * 11]
+    lines = [head, "|" + " --- |" * 12]
     for r in rows:
         lines.append(
             f"| {r['case']} ({r['panel']}, gamma = {r['gamma']:g}, phi/alpha = "
@@ -404,7 +416,7 @@ def table_text(rows) -> str:
             f"| {fmt(r['v']['const'], 1)} / {fmt(r['v']['ou'], 1)} | {r['v_0']:.1f} "
             f"| {fmt(r['R']['const'])} "
             f"| {fmt(r['std_over_mean']['const'])} / {fmt(r['std_over_mean']['ou'])} "
-            f"| {fmt(r['Q_std_over_mean']['ou'], 3)} "
+            f"| {fmt(r['std_over_mean']['diff'])} | {fmt(r['Q_std_over_mean']['ou'], 3)} "
             f"| {fmt(r['T_c_e']['const'])} / {fmt(r['T_c_e']['ou'])} | {fmt(r['T_c_e']['diff'])} "
             f"| {fmt(r['T_c_e_segment']['const'])} / {fmt(r['T_c_e_segment']['ou'])} "
             f"| {fmt(r['T_f_200']['const'])} / {fmt(r['T_f_200']['ou'])} |")

@@ -15,10 +15,12 @@
   the authors' 21-worm tangle (T_c = 4.8 at 1.25 h in Fig. S9C), with the vertex and the
   segment contact test (docs/topology.md). Also the end states of the fast tangling gait
   (gamma = 2, ``paper-fast``) run from the authors' tangle for alpha t = 300: a tangle our
-  simulator has kept tangled, where the slow 30-worm runs may not tangle at all.
+  simulator has kept tangled, where the slow 30-worm runs may not tangle at all; and the
+  30-worm tangling gait at the ``paper-slow`` head force (110 mm/s), which tangles in the
+  Fig. S10/S11 sweep (docs/sweep.md), as a second tangling run for (A).
 
 The runs are `benchmarks.fig_s12_ou`'s ``slow_tangling`` and ``fast_tangling`` runs with the
-constant q (the same cache, ``out/fig_s12_ou/runs``): whatever that benchmark has run is
+constant q and its extra ``paper_slow_tangling`` (the same cache, ``out/fig_s12_ou/runs``): whatever that benchmark has run is
 reused, the rest is run here, resumable per seed.
 
     python -m benchmarks.fig_s9 --seeds 0..3                  # run what is missing, report
@@ -38,8 +40,10 @@ REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference" 
 CASE = "slow_tangling"                      # Fig. S9A's run (Fig. 4D, middle column)
 #: end states for (E): the run of (A), and the fast tangling gait (gamma = 2) run from the
 #: authors' 21-worm tangle for alpha t = 300 (Fig. 4D, right column)
-E_CASES = (CASE, "fast_tangling")
-LABEL = {CASE: "slow, 30 worms", "fast_tangling": "fast, 21-worm tangle"}
+E_CASES = (CASE, "paper_slow_tangling", "fast_tangling")
+LABEL = {CASE: "slow, 30 worms", "paper_slow_tangling": "paper-slow 110 mm/s, 30 worms",
+         "fast_tangling": "fast, 21-worm tangle"}
+A_CASES = (CASE, "paper_slow_tangling")      # the 30-worm tangling runs of (A)
 H = 0.5                                     # worm radius h, mm (WormParams().radius)
 R_EFF_H = 1.25                              # h_eff / h: the tube radius of T_c
 RMAX_H = 2.5
@@ -205,9 +209,11 @@ def plots(rows, ref, img_dir: Path) -> list[Path]:
 
     img_dir.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(5.0, 3.0))
-    for r in (r for r in rows if r["case"] == CASE):
+    for r in (r for r in rows if r["case"] in A_CASES):
         ax.plot(r["alpha_t"], np.asarray(r["l_0"]) / H, lw=0.8, alpha=0.7,
-                label=f"ours, seed {r['seed']} (l = {r['l_h']:.1f} h)")
+                ls="-" if r["case"] == CASE else "--",
+                label=f"{'160' if r['case'] == CASE else '110'} mm/s s{r['seed']} "
+                      f"(l = {r['l_h']:.1f} h)")
     if ref:
         st = ref["stored"]
         ax.plot(st["alpha_t"], np.asarray(st["l_0"]) / H, color="k", lw=0.8, ls=":",
@@ -217,8 +223,8 @@ def plots(rows, ref, img_dir: Path) -> list[Path]:
                label="supplement: 7-10 h (tight tangles)")
     ax.set_xlabel("alpha t")
     ax.set_ylabel("l_0 / h (eq. 17)")
-    ax.set_title("Fig. S9A: tangle spacing of the 30-worm tangling run (gamma 1, 160 mm/s)",
-                 fontsize=7)
+    ax.set_title("Fig. S9A: tangle spacing of 30-worm tangling runs (gamma 1; solid 160, "
+                 "dashed 110 mm/s)", fontsize=7)
     ax.legend(fontsize=5.5, ncol=2)
     fig.tight_layout()
     first = img_dir / "fig_s9a_l0.png"
@@ -230,7 +236,7 @@ def plots(rows, ref, img_dir: Path) -> list[Path]:
         for r in rows:
             c = r[f"cluster_{d}"]
             ax.step(np.asarray(c["radii"]) / H, c["t_c"], where="post", lw=0.8, alpha=0.8,
-                    ls="-" if r["case"] == CASE else "--",
+                    ls={"fast_tangling": "--", CASE: "-"}.get(r["case"], ":"),
                     label=f"{LABEL[r['case']].split(',')[0]} s{r['seed']}: "
                           f"{r['cluster_size']}-worm cluster")
         if ref:
@@ -255,6 +261,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", nargs="+", default=None, help="default 0..3; --quick: 0")
     ap.add_argument("--alpha-t", type=float, default=None, dest="alpha_t",
                     help="run length in alpha t (default 300; --quick: 20)")
+    ap.add_argument("--cases", nargs="+", default=None, choices=E_CASES,
+                    help=f"which runs (default all: {', '.join(E_CASES)})")
     ap.add_argument("--fidelity", default="paper")
     ap.add_argument("--quick", action="store_true", help="seed 0, alpha t = 20")
     ap.add_argument("--out", default=str(s12.DEFAULT_OUT),
@@ -269,7 +277,8 @@ def main(argv=None) -> int:
     if not alpha_t > s12.SPEED_START:
         raise ValueError(f"alpha_t must be > {s12.SPEED_START:g}, got {alpha_t:g}")
     out = Path(args.out)
-    configs = s12.plan(list(E_CASES), ["const"], seeds, alpha_t, args.fidelity)
+    cases = [c for c in E_CASES if c in (args.cases or E_CASES)]
+    configs = s12.plan(cases, ["const"], seeds, alpha_t, args.fidelity)
     if args.report_only:
         records = [r for r in (s12.load_run(out, c) for c in configs) if r is not None]
     else:

@@ -83,9 +83,9 @@ def test_paired_difference_and_its_standard_error():
 
 def test_fig_s9_quick(tmp_path):
     assert fig_s9.main(["--seeds", "0", "--alpha-t", "12", "--out", str(tmp_path),
-                        "--no-progress"]) == 0
+                        "--cases", "fast_tangling", "slow_tangling", "--no-progress"]) == 0
     summary = json.loads((tmp_path / "fig_s9.json").read_text())
-    assert [r["case"] for r in summary["ours"]] == list(fig_s9.E_CASES)
+    assert [r["case"] for r in summary["ours"]] == ["slow_tangling", "fast_tangling"]
     for row in summary["ours"]:
         l0 = np.asarray(row["l_0"])
         assert l0.size >= 6 and np.all(np.isfinite(l0)) and np.all(l0 > 0)
