@@ -226,13 +226,33 @@ def evaluate_policies(policies: dict, config: dict, seeds, progress: bool = True
 
 # ---- tables ----------------------------------------------------------------------------------
 
-def _score(r: dict, env_id: str) -> np.ndarray:
+def is_untangle(env_id: str, env_kwargs=None) -> bool:
+    """The untangle task: WormUntangle-v0, or a worm env given ``task="untangle"``."""
+    return "Untangle" in env_id or (env_kwargs or {}).get("task") == "untangle"
+
+
+def _score(r: dict, env_id: str, env_kwargs=None) -> np.ndarray:
     """Per-seed task score: final count (mean field), late T_c, or untangle time (end time if not)."""
     if "winding_count" in r["final"]:
         return np.asarray(r["final"]["winding_count"], dtype=float)
-    if "Untangle" in env_id:
+    if is_untangle(env_id, env_kwargs):
         return np.asarray(r["final"]["time"], dtype=float)
     return np.asarray(r["late_T_c"], dtype=float)
+
+
+def per_seed(r: dict, env_id: str, env_kwargs=None) -> dict:
+    """One policy's per-seed measures (lists in seed order; NaN as None for JSON)."""
+    def clean(values):
+        return [float(v) if np.isfinite(v) else None for v in np.asarray(values, dtype=float)]
+
+    out = {"seeds": list(r["seeds"]), "return": clean(r["returns"]),
+           "score": clean(_score(r, env_id, env_kwargs)), "effort": clean(r["effort"]),
+           "time_to_untangle": clean(r["time_to_untangle"])}
+    if r["late_T_c"]:
+        out["T_c_late"] = clean(r["late_T_c"])
+    for key, values in r["final"].items():
+        out[f"{key}_final"] = clean(values)
+    return out
 
 
 def _mean(values) -> float:
@@ -241,21 +261,23 @@ def _mean(values) -> float:
     return float(v.mean()) if v.size else math.nan
 
 
-def table_rows(results: dict, env_id: str, reference: str | None = None) -> list[dict]:
-    """One row per policy with :data:`COLUMNS`; differences paired by seed against ``reference``."""
+def table_rows(results: dict, env_id: str, reference: str | None = None,
+               env_kwargs: dict | None = None) -> list[dict]:
+    """One row per policy with :data:`COLUMNS`; differences paired by seed against ``reference``
+    (``env_kwargs``: the env's arguments, which say whether a worm env runs the untangle task)."""
     names = list(results)
     reference = reference or names[0]
     if reference not in results:
         raise ValueError(f"reference must be one of {names}, got {reference!r}")
     ref = results[reference]
-    ref_returns, ref_score = np.asarray(ref["returns"]), _score(ref, env_id)
-    untangle = "Untangle" in env_id
+    ref_returns, ref_score = np.asarray(ref["returns"]), _score(ref, env_id, env_kwargs)
+    untangle = is_untangle(env_id, env_kwargs)
     rows = []
     for name, r in results.items():
         if r["seeds"] != ref["seeds"]:
             raise ValueError(f"{name} was played on other seeds than {reference}")
         d_ret = np.asarray(r["returns"]) - ref_returns
-        score = _score(r, env_id)
+        score = _score(r, env_id, env_kwargs)
         d_score = score - ref_score
         final = r["final"]
         rows.append({
@@ -347,7 +369,8 @@ def _save(fig, ax, title: str, path: Path) -> Path:
     return path
 
 
-def plot_score_vs_gamma(rows: list[dict], gammas: dict, env_id: str, path: Path) -> Path:
+def plot_score_vs_gamma(rows: list[dict], gammas: dict, env_id: str, path: Path,
+                        env_kwargs: dict | None = None) -> Path:
     """The task's score of the gaits against gamma; other policies as horizontal lines."""
     import matplotlib
     matplotlib.use("Agg")
@@ -364,7 +387,7 @@ def plot_score_vs_gamma(rows: list[dict], gammas: dict, env_id: str, path: Path)
         ax.axhline(r["score"], color=f"C{i}", ls="--", lw=1.2, label=r["policy"])
     ax.set_xlabel("chirality number gamma")
     ax.set_ylabel({"MeanFieldTangle-v0": "final count N"}.get(
-        env_id, "untangle time (s)" if "Untangle" in env_id else "late T_c"))
+        env_id, "untangle time (s)" if is_untangle(env_id, env_kwargs) else "late T_c"))
     return _save(fig, ax, env_id, path)
 
 
@@ -409,7 +432,8 @@ def final_comparison(run, config: dict) -> dict:
                   int(config["eval_first_seed"]) + int(config["final_eval_episodes"]))
     policies = {"ppo": policy, **{f"gait_gamma_{g:g}": float(g) for g in config["gammas"]}}
     results = evaluate_policies(policies, config, seeds, progress=False)
-    rows = table_rows(results, config["env_id"], reference="ppo")
+    rows = table_rows(results, config["env_id"], reference="ppo",
+                      env_kwargs=config.get("env_kwargs"))
     write_tables(rows, Path(run) / "final_eval")
     return {"seeds": [int(s) for s in seeds], "rows": rows,
             "policies": {n: _jsonable(r) for n, r in results.items()}}
@@ -495,12 +519,12 @@ def run(args) -> int:
         video = {next(iter(gammas)): [], learned[0]: []}
     results = evaluate_policies(policies, config, seeds, progress=not args.no_progress,
                                 video=video)
-    rows = table_rows(results, config["env_id"], args.reference)
+    rows = table_rows(results, config["env_id"], args.reference, config.get("env_kwargs"))
     csv_path, md_path = write_tables(rows, out)
     print(md_path.read_text())
     print(f"table -> {csv_path}, {md_path}")
     print(f"plots -> {plot_curves(results, config['env_id'], out / 'curves.png')}, "
-          f"{plot_score_vs_gamma(rows, gammas, config['env_id'], out / 'score_vs_gamma.png')}")
+          f"{plot_score_vs_gamma(rows, gammas, config['env_id'], out / 'score_vs_gamma.png', config.get('env_kwargs'))}")
     if video:
         gif = write_side_by_side(video[next(iter(gammas))], video[learned[0]],
                                  out / "side_by_side.gif")
@@ -508,7 +532,10 @@ def run(args) -> int:
               f"seed {args.first_seed}, the agent's worm in red)")
     (out / "evaluation.json").write_text(json.dumps(
         {"config": config, "seeds": list(seeds), "rows": rows,
-         "returns": {n: r["returns"] for n, r in results.items()}}, indent=2))
+         "returns": {n: r["returns"] for n, r in results.items()},
+         # per seed, so that runs made in separate processes can be paired afterwards
+         "per_seed": {n: per_seed(r, config["env_id"], config.get("env_kwargs"))
+                      for n, r in results.items()}}, indent=2))
     return 0
 
 

@@ -79,6 +79,16 @@ SCORE_KEYS = {"MeanFieldTangle-v0": "winding_count", "WormTangle-v0": "total_con
               "WormUntangle-v0": "time", "worm_tangle_v0": "total_contact_link"}
 
 
+def score_key_of(config: dict) -> str:
+    """The info key plotted as the task's score: ``score_key``, else the env's (the episode's
+    end time when a worm env runs the untangle task, ``env_kwargs.task = "untangle"``)."""
+    if config.get("score_key"):
+        return config["score_key"]
+    if (config.get("env_kwargs") or {}).get("task") == "untangle":
+        return "time"
+    return SCORE_KEYS.get(config["env_id"], "score")
+
+
 # ---- configuration ---------------------------------------------------------------------------
 
 def _set_nested(config: dict, key: str, value) -> None:
@@ -190,7 +200,7 @@ def _now() -> str:
 def _callbacks(config, run: Path, eval_env, n_envs: int, baselines: dict, verbose: int):
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 
-    score_key = config.get("score_key") or SCORE_KEYS.get(config["env_id"])
+    score_key = score_key_of(config)
 
     class Checkpoints(CheckpointCallback):
         """SB3's checkpoints, plus the normaliser as ``.npz`` (loadable without pickle)."""
@@ -324,7 +334,7 @@ def plot_learning_curve(run, baselines: dict | None = None, config: dict | None 
     if baselines is None and (run / "baselines.json").exists():
         baselines = json.loads((run / "baselines.json").read_text())
     baselines = baselines or {}
-    score_key = config.get("score_key") or SCORE_KEYS.get(config["env_id"], "score")
+    score_key = score_key_of(config)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), dpi=110)
     x = curve["timesteps"]
     for ax, key, sem_key, label in ((axes[0], "mean_return", "sem_return", "return"),
@@ -363,7 +373,7 @@ def gait_baselines(config: dict) -> dict:
 
     seeds = range(int(config["eval_first_seed"]),
                   int(config["eval_first_seed"]) + int(config["eval_episodes"]))
-    score_key = config.get("score_key") or SCORE_KEYS.get(config["env_id"])
+    score_key = score_key_of(config)
     table = evaluate_policies({f"gait_gamma_{g:g}": float(g) for g in config["gammas"]},
                               config, seeds, progress=False)
     out = {}
@@ -383,6 +393,16 @@ def last_checkpoint(run) -> Path | None:
     folder = Path(run) / "checkpoints"
     zips = [p for p in folder.glob("ppo_*_steps.zip") if p.stem.split("_")[1].isdigit()]
     return max(zips, key=lambda p: int(p.stem.split("_")[1]), default=None)
+
+
+def resume_seed(seed: int, done_steps: int) -> int:
+    """The seed of a run resumed after ``done_steps`` env steps.
+
+    A resumed run draws fresh episodes (the run's own seed would replay its first ones):
+    ``seed + 7919 * done_steps``, wrapped into [0, 2**31) since SB3 seeds numpy's legacy
+    ``RandomState`` (which takes at most 2**32 - 1) and the n_envs worlds take seed + k.
+    """
+    return int((int(seed) + 7919 * int(done_steps)) % 2**31)
 
 
 def train(config: dict, run_dir, *, resume: bool = False, progress_bar: bool = False,
@@ -422,8 +442,7 @@ def train(config: dict, run_dir, *, resume: bool = False, progress_bar: bool = F
     if not resume:
         record = {**config, "started": _now(), "command": sys.argv, "versions": _versions()}
         (run / "config.json").write_text(json.dumps(record, indent=2))
-    # a resumed run draws fresh episodes (same seed would replay the first ones)
-    env_seed = seed + 7919 * done_steps if resume else seed
+    env_seed = resume_seed(seed, done_steps) if resume else seed
     venv = make_training_env(config, env_seed, monitor_dir=run / "monitor")
     norm = normalize_kwargs(config)
     if norm is not None:

@@ -156,7 +156,8 @@ def test_pettingzoo_bad_kwargs():
     ({"n_worms": 0}, "n_worms"), ({"gamma": -1.0}, "gamma"), ({"task": "knit"}, "task"),
     ({"fidelity": "ultra"}, "fidelity"), ({"scene": "box"}, "scene"), ({"ic": "9_worms"}, "ic"),
     ({"control_dt": 0.0}, "control_dt"), ({"agent": 8}, "agent"), ({"alpha": float("inf")}, "alpha"),
-    ({"success": "some"}, "success"), ({"vertical_force": 1}, "vertical_force"),
+    ({"success": "some"}, "success"), ({"untangled_below": 0.0}, "untangled_below"),
+    ({"vertical_force": 1}, "vertical_force"),
     ({"vertical_max": 1e9}, "vertical_max"), ({"force_max": 1e9}, "force_max"), ({"render_mode": "ansi"}, "render_mode"),
     ({"colour": "red"}, "colour"), ({"preset": "slow"}, "preset"),
 ])
@@ -317,6 +318,45 @@ def test_untangle_success_terminates_with_bonus():
     assert terminated and not truncated and info["success"] and not info["unstable"]
     assert info["reward_success"] == 5.0
     assert reward == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))
+
+
+def test_untangled_success_is_t_c_below_the_untangled_band():
+    """success="untangled": T_c < untangled_below ends the episode with the bonus, in the
+    single env and, once for every worm, in the PettingZoo env; the 21-worm tangle (T_c 5.8)
+    does not end on its first step, separate straight worms (T_c = 0) do."""
+    from wormenv.envs import worm_tangle_v0
+
+    env = gym.make("WormUntangle-v0", ic="8_worms", preset="paper-slow", success="untangled")
+    env.reset(seed=0)
+    *_, terminated, truncated, info = env.step(np.array([0.0, 0.0], np.float32))
+    assert terminated and info["success"] and info["reward_success"] == 10.0
+    assert info["total_contact_link"] < 1.3
+    tangle = gym.make("WormUntangle-v0", success="untangled", duration=0.01)
+    obs, info = tangle.reset(seed=0)
+    assert info["total_contact_link"] > 4.0
+    *_, terminated, truncated, info = tangle.step(np.array([0.0, 0.0], np.float32))
+    assert not terminated and not info["success"] and info["reward_success"] == 0.0
+    # the threshold moves the rule: below 1e-3 a first step of straight worms still succeeds
+    # (T_c = 0), and above the tangle's T_c the tangle succeeds at once
+    tangle = gym.make("WormUntangle-v0", success="untangled", untangled_below=50.0,
+                      duration=0.01)
+    tangle.reset(seed=0)
+    *_, terminated, truncated, info = tangle.step(np.array([0.0, 0.0], np.float32))
+    assert terminated and info["success"]
+    par = worm_tangle_v0.parallel_env(ic="8_worms", task="untangle", success="untangled",
+                                      preset="paper-slow", max_cycles=5)
+    par.reset(seed=0)
+    actions = {a: par.action_space(a).sample() for a in par.agents}
+    _, rewards, terms, truncs, infos = par.step(actions)
+    assert all(terms.values()) and not any(truncs.values()) and not par.agents
+    assert all(infos[a]["reward_success"] == 10.0 and infos[a]["success"] for a in infos)
+    par = worm_tangle_v0.parallel_env(task="untangle", success="untangled", preset="paper-fast",
+                                      ic="21_worms_tangled_IC", n_worms=None, max_cycles=5)
+    par.reset(seed=0)
+    _, rewards, terms, truncs, infos = par.step({a: par.action_space(a).sample()
+                                                 for a in par.agents})
+    assert not any(terms.values()) and len(par.agents) == 21
+    assert all(infos[a]["reward_success"] == 0.0 for a in infos)
 
 
 def test_record_video(tmp_path):

@@ -93,6 +93,36 @@ def test_resume_continues_the_step_count_and_the_normaliser(tiny_run, tmp_path):
         ppo.train(json.loads((run / "config.json").read_text()), tmp_path / "empty", resume=True)
 
 
+def test_a_late_checkpoint_resumes_with_a_seed_numpy_accepts(tiny_run, tmp_path):
+    """650k steps in, seed + 7919 * steps passed 2**32 and PPO's np.random.seed refused it
+    (ValueError): the resume seed wraps into [0, 2**31), and differs between checkpoints."""
+    assert ppo.resume_seed(0, 650_000) < 2 ** 31
+    assert ppo.resume_seed(0, 10 ** 7) + 16 < 2 ** 32          # worlds take seed + k
+    assert ppo.resume_seed(0, 650_000) != ppo.resume_seed(0, 700_000)
+    assert ppo.resume_seed(3, 1024) == 3 + 7919 * 1024          # small runs: as before
+    run = tmp_path / "late"
+    shutil.copytree(tiny_run[0], run)
+    # pretend the checkpoint is 10^6 steps old: rename it and its normaliser
+    folder = run / "checkpoints"
+    (folder / "ppo_1024_steps.zip").rename(folder / "ppo_1000000_steps.zip")
+    (folder / "ppo_vecnormalize_1024_steps.npz").rename(
+        folder / "ppo_vecnormalize_1000000_steps.npz")
+    import zipfile
+    with zipfile.ZipFile(folder / "ppo_1000000_steps.zip") as archive:
+        entries = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(entries["data"])
+    data["num_timesteps"] = 1_000_000
+    entries["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(folder / "ppo_1000000_steps.zip", "w") as archive:
+        for name, blob in entries.items():
+            archive.writestr(name, blob)
+    config = json.loads((run / "config.json").read_text())
+    config["final_eval_episodes"] = 0
+    (run / "config.json").write_text(json.dumps(config))
+    results = ppo.resume(run, n_timesteps=1_000_512)
+    assert results["timesteps"] == 1_000_512
+
+
 def test_a_model_saved_with_vecnormalize_plays_back_with_the_same_returns(tiny_run):
     """Weights-only playback (load_policy) = SB3's own model + VecNormalize, on the same seeds."""
     from stable_baselines3 import PPO

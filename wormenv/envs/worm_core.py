@@ -25,7 +25,9 @@ from wormenv.params import PRESETS, preset as make_preset
 
 TASKS = ("tangle", "untangle")
 SCENES = ("dish", "free")
-SUCCESS_MODES = ("agent", "all")
+SUCCESS_MODES = ("agent", "all", "untangled")
+# the paper's untangled band: runs with T_c^e < 1.3 are untangled, > 2.3 tangled (sec. 4)
+UNTANGLED_T_C = 1.3
 FIDELITIES = ("fast", "paper", "accurate")
 # default sim steps per control step: alpha dt_c = 0.05 at paper-slow, and >= 200 env steps/s
 DEFAULT_SUBSTEPS = 16
@@ -64,6 +66,7 @@ class WormEnvConfig:
     weight_own_contact_link: float = 0.5
     effort_weight: float = 1e-3
     success: str = "agent"
+    untangled_below: float = UNTANGLED_T_C
     success_bonus: float = 10.0
     param_changes: dict = field(default_factory=dict)
 
@@ -93,6 +96,7 @@ class WormEnvConfig:
                      "weight_own_contact_link", "effort_weight", "success_bonus"):
             check_positive(name, getattr(self, name), allow_zero=True)
         check_choice("success", self.success, SUCCESS_MODES)
+        check_range("untangled_below", self.untangled_below, 0.0, 100.0, lo_open=True)
         if not isinstance(self.param_changes, dict):
             raise ValueError(f"param_changes must be a dict, got {self.param_changes!r}")
 
@@ -425,10 +429,13 @@ class WormWorld:
 
     def success_agents(self, worlds, agents) -> np.ndarray:
         """Per listed world: the untangle task's success of its agent (always False for
-        "tangle"): no tangle-graph edge at the agent, or with ``success="all"`` none at all."""
+        "tangle"): no tangle-graph edge at the agent, with ``success="all"`` none at all, with
+        ``success="untangled"`` T_c below ``untangled_below`` (the paper's untangled band)."""
         worlds = np.asarray(worlds, dtype=np.int64)
         if self.config.task != "untangle":
             return np.zeros(len(worlds), bool)
+        if self.config.success == "untangled":
+            return self.topology.total_contact_link[worlds] < self.config.untangled_below
         adjacency = self.topology.adjacency[worlds]
         if self.config.success == "all":
             return ~adjacency.reshape(len(worlds), -1).any(axis=1)

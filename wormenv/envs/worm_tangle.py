@@ -102,7 +102,9 @@ class WormTangleEnv(FrameRenderer, gym.Env):
     | ``contact_radius``| 1.25 h         | tube radius r of the contact link, mm                |
     | ``weight_*``      | 1, 1, 0.5      | w_c, w_f, w_l (``weight_total_contact_link``, ...)   |
     | ``effort_weight`` | 1e-3           | c_e                                                  |
-    | ``success``       | "agent"        | untangle: "agent" or "all" worms out of the tangle   |
+    | ``success``       | "agent"        | untangle: "agent" or "all" worms out of the tangle,  |
+    |                   |                | or "untangled": T_c < ``untangled_below``            |
+    | ``untangled_below``| 1.3           | T_c of "untangled" (the paper's untangled band)      |
     | ``success_bonus`` | 10             | b                                                    |
     | ``param_changes`` | {}             | more changes to the preset (``Params.replace`` keys) |
     | ``render_mode``   | None           | "rgb_array" or "human"                               |
@@ -203,7 +205,9 @@ class WormUntangleEnv(WormTangleEnv):
 
     ## Episode end
     ``terminated`` on success: the agent's worm has no tangle-graph edge left (C_aj < 1/2 for
-    all j), or with ``success="all"`` the graph has no edge at all; or on a blow-up.
+    all j), with ``success="all"`` the graph has no edge at all, with ``success="untangled"``
+    the total contact link T_c is below ``untangled_below`` (1.3: the paper's untangled runs
+    have T_c^e < 1.3); or on a blow-up.
     ``truncated`` after alpha t = 300.
 
     ## Arguments

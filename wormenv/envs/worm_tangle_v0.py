@@ -20,8 +20,10 @@ with the same Box(-1, 1, (n_a,)) head command (n_a = 2, 3 with ``vertical_force`
 and every term is in ``infos[agent]``. With ``success="agent"`` (default) the bonus is paid on
 every step that worm i has no tangle-graph edge, since agents do not leave the episode one by one
 (their worms stay in the dish); with ``success="all"`` it is paid once, to every agent, on the
-step the graph loses its last edge. All agents end together: ``terminations`` on a numerical
-blow-up (``info["unstable"]``) or, in the untangle task, when the tangle graph has no edge left;
+step the graph loses its last edge, and with ``success="untangled"`` on the step T_c falls below
+``untangled_below`` (default 1.3, the paper's untangled band). All agents end together:
+``terminations`` on a numerical blow-up (``info["unstable"]``) or, in the untangle task, when the
+tangle graph has no edge left (``success="untangled"``: when T_c < ``untangled_below``);
 ``truncations`` after ``max_cycles`` steps (default: ``duration`` / ``control_dt``, alpha t = 100).
 Arguments are those of ``WormTangleEnv`` (``agent`` excepted) plus ``max_cycles``.
 """
@@ -118,14 +120,22 @@ class WormTangleParallelEnv(FrameRenderer, ParallelEnv):
                 for agent in self.agents}
         ok = world.advance()
         self._steps += 1
-        all_out = ok and self.config.task == "untangle" and not np.any(world.stats.adjacency)
+        # the team's end of the untangle task: no tangle-graph edge left, or with
+        # success="untangled" T_c below the untangled band (WormWorld.success_agents)
+        cfg = self.config
+        if cfg.task != "untangle":
+            all_out = False
+        elif cfg.success == "untangled":
+            all_out = ok and world.stats.total_contact_link < cfg.untangled_below
+        else:
+            all_out = ok and not np.any(world.stats.adjacency)
         terminated = (not ok) or all_out
         truncated = (not terminated) and self._steps >= self.max_cycles
         observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
         for agent in self.agents:
             i = self._index[agent]
             terms = world.reward_terms(i, used[agent])
-            if self.config.task == "untangle" and self.config.success == "all":
+            if cfg.task == "untangle" and cfg.success in ("all", "untangled"):
                 terms["reward_success"] = self.config.success_bonus if all_out else 0.0
             observations[agent] = world.observe(i)
             rewards[agent] = float(sum(terms.values()))
