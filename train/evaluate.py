@@ -523,8 +523,9 @@ def run(args) -> int:
     csv_path, md_path = write_tables(rows, out)
     print(md_path.read_text())
     print(f"table -> {csv_path}, {md_path}")
-    print(f"plots -> {plot_curves(results, config['env_id'], out / 'curves.png')}, "
-          f"{plot_score_vs_gamma(rows, gammas, config['env_id'], out / 'score_vs_gamma.png', config.get('env_kwargs'))}")
+    vs_gamma = plot_score_vs_gamma(rows, gammas, config["env_id"], out / "score_vs_gamma.png",
+                                   config.get("env_kwargs"))
+    print(f"plots -> {plot_curves(results, config['env_id'], out / 'curves.png')}, {vs_gamma}")
     if video:
         gif = write_side_by_side(video[next(iter(gammas))], video[learned[0]],
                                  out / "side_by_side.gif")

@@ -81,7 +81,8 @@ def scan_gamma(env_kwargs: dict, gamma: float, seeds, threads: int | None = 1,
             "edges_start": edges0.tolist(),
             "T_c_end": world.topology.total_contact_link.tolist(),
             "T_c_mean": (tc_sum / np.maximum(steps, 1)).tolist(),
-            "trace": trace, "agent": agent.tolist(), "blowups": int((~ok).sum()), "duration": world.max_steps * world.control_dt,
+            "trace": trace, "agent": agent.tolist(), "blowups": int((~ok).sum()),
+            "duration": world.max_steps * world.control_dt,
             "control_dt": world.control_dt, "alpha": world.alpha}
 
 
