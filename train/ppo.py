@@ -302,16 +302,26 @@ def read_monitor(run) -> dict:
 
     Steps are the cumulated episode lengths of all envs in time order (agent-steps for a
     multi-agent run), which is the step count at the episode's end up to the envs' phases.
+    A resumed part's episodes (``monitor/resumed_<N>/``) count from its first step N.
     """
     from stable_baselines3.common.monitor import load_results
 
-    try:
-        frame = load_results(str(Path(run) / "monitor"))
-    except Exception:         # no monitor files yet (SB3 raises LoadMonitorResultsError)
+    parts = [(0, Path(run) / "monitor")]
+    parts += sorted((int(p.name.split("_")[1]), p)
+                    for p in (Path(run) / "monitor").glob("resumed_*")
+                    if p.is_dir() and p.name.split("_")[1].isdigit())
+    steps, returns = [], []
+    for start, folder in parts:
+        try:
+            frame = load_results(str(folder))
+        except Exception:     # no monitor files (SB3 raises LoadMonitorResultsError)
+            continue
+        if len(frame):
+            steps.append(start + frame["l"].cumsum().to_numpy(float))
+            returns.append(frame["r"].to_numpy(float))
+    if not steps:
         return {}
-    if not len(frame):
-        return {}
-    return {"timesteps": frame["l"].cumsum().to_numpy(float), "returns": frame["r"].to_numpy(float)}
+    return {"timesteps": np.concatenate(steps), "returns": np.concatenate(returns)}
 
 
 def plot_learning_curve(run, baselines: dict | None = None, config: dict | None = None):
@@ -443,7 +453,10 @@ def train(config: dict, run_dir, *, resume: bool = False, progress_bar: bool = F
         record = {**config, "started": _now(), "command": sys.argv, "versions": _versions()}
         (run / "config.json").write_text(json.dumps(record, indent=2))
     env_seed = resume_seed(seed, done_steps) if resume else seed
-    venv = make_training_env(config, env_seed, monitor_dir=run / "monitor")
+    # a resumed part writes its own monitor folder (SB3's monitors overwrite their file),
+    # named by the step it starts from, so read_monitor can place its episodes
+    monitor = run / "monitor" if not resume else run / "monitor" / f"resumed_{done_steps}"
+    venv = make_training_env(config, env_seed, monitor_dir=monitor)
     norm = normalize_kwargs(config)
     if norm is not None:
         venv = VecNormalize(venv, **norm)

@@ -81,6 +81,7 @@ def test_resume_continues_the_step_count_and_the_normaliser(tiny_run, tmp_path):
     run = tmp_path / "resumed"
     shutil.copytree(tiny_run[0], run)
     before = read_normalizer(run / "checkpoints" / "ppo_vecnormalize_1024_steps.npz")
+    episodes = ppo.read_monitor(run)
     results = ppo.resume(run, n_timesteps=2048)
     assert results["timesteps"] == 2048 and results["resumed_from"].endswith("ppo_1024_steps.zip")
     after = read_normalizer(run / "vecnormalize.npz")
@@ -89,6 +90,12 @@ def test_resume_continues_the_step_count_and_the_normaliser(tiny_run, tmp_path):
     assert not np.allclose(before["obs_mean"], after["obs_mean"])
     assert list(ppo.read_curve(run)["timesteps"]) == [512, 1024, 1536, 2048]
     assert (run / "checkpoints" / "ppo_2048_steps.zip").is_file()
+    # the first part's training episodes are kept, the resumed part's counted from step 1024
+    after_episodes = ppo.read_monitor(run)
+    n = len(episodes["returns"])
+    assert n > 0 and len(after_episodes["returns"]) > n
+    assert list(after_episodes["returns"][:n]) == list(episodes["returns"])
+    assert after_episodes["timesteps"][n] > 1024 and after_episodes["timesteps"].max() <= 2048 + 16
     with pytest.raises(ValueError, match="no checkpoints"):
         ppo.train(json.loads((run / "config.json").read_text()), tmp_path / "empty", resume=True)
 
