@@ -61,6 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wormenv.errors import SimulationUnstable
 from wormenv.params import preset
 from wormenv.sim import Simulator
 from wormenv.sim.scenes import named_initial_condition
@@ -235,14 +236,29 @@ def slow_phase(args, gamma: float, seed: int, bar=None,
 
 
 def run_case(args, case: str, seed: int, bar=None) -> dict:
-    """One (case, seed): its rows, head speeds, cost; written to ``<out>/<case>_s<seed>.json``."""
-    spec = CASES[case]
+    """One (case, seed): its rows, head speeds, cost; written to ``<out>/<case>_s<seed>.json``.
+    A run that blows up (`SimulationUnstable`) is written with its message under ``unstable``
+    and no rows, so that a rerun does not repeat it and the others go on."""
     out = Path(args.out)
     path = out / f"{case}_s{seed}.json"
     budget = _budget(args, case)
     done = _done(path, budget)
     if done is not None:
         return done
+    wall, cpu = time.perf_counter(), time.process_time()
+    try:
+        return _run_case(args, case, seed, bar, path, budget)
+    except SimulationUnstable as exc:
+        result = {"case": case, "seed": seed, "budget": budget, "unstable": str(exc),
+                  "rows": [], "wall_s": time.perf_counter() - wall,
+                  "cpu_s": time.process_time() - cpu, "load_end": _load(), "finished": _now()}
+        _write_json(path, result)
+        return result
+
+
+def _run_case(args, case, seed, bar, path, budget) -> dict:
+    spec = CASES[case]
+    out = Path(args.out)
     result = {"case": case, "seed": seed, "budget": budget, "started": _now(),
               "load_start": _load()}
     wall, cpu = time.perf_counter(), time.process_time()
@@ -538,10 +554,17 @@ def main(argv=None) -> int:
             for case, seed in todo:
                 r = run_case(args, case, seed, bar)
                 results.append(r)
+                if r.get("unstable"):
+                    bar.write(f"{case} seed {seed}: unstable: {r['unstable']}")
+                    continue
                 bar.write(f"{case} seed {seed}: done, {r['cpu_s']:.0f} CPU s, "
                           f"{r['wall_s']:.0f} s wall ({r['finished']}, load {_load():.1f})")
         finally:
             bar.close()
+    unstable = [r for r in results if r.get("unstable")]
+    results = [r for r in results if not r.get("unstable")]
+    for r in unstable:
+        print(f"unstable: {r['case']} seed {r['seed']}: {r['unstable']}")
     if not results:
         print("no results yet")
         return 0

@@ -116,3 +116,25 @@ def test_head_speed_of_a_circling_head_matches_the_chord_formula():
 def test_bad_budgets_are_refused():
     with pytest.raises(ValueError, match="t-alpha"):
         fig4.main(["--quick", "--t-alpha", "0", "--out", "unused"])
+
+
+def test_a_run_that_blows_up_is_recorded_and_the_others_go_on(tmp_path, monkeypatch,
+                                                             reference_dir):
+    from wormenv.errors import SimulationUnstable
+
+    real = fig4.run_phase
+
+    def run_phase(sim, *a, **k):
+        if sim.params.drive.gamma == 2.0:
+            raise SimulationUnstable("at t = 0 s a vertex would move too far (test)")
+        return real(sim, *a, **k)
+
+    monkeypatch.setattr(fig4, "run_phase", run_phase)
+    assert fig4.main(["--quick", "--out", str(tmp_path), "--no-progress",
+                      "--cases", "fast-g2", "fast-g0.2"]) == 0
+    bad = json.loads((tmp_path / "fast-g2_s0.json").read_text())
+    assert "test" in bad["unstable"] and bad["rows"] == []
+    good = json.loads((tmp_path / "fast-g0.2_s0.json").read_text())
+    assert "unstable" not in good and len(good["rows"]) > 2
+    summary = json.loads((tmp_path / "fig4_untangling_summary.json").read_text())["summary"]
+    assert [s["case"] for s in summary] == ["fast-g0.2"]
