@@ -44,7 +44,8 @@ of coarse frames.
 
 Each (case, seed) writes ``<out>/<case>_s<seed>.json`` the moment it finishes (atomically); a
 rerun skips what is there with the same budget. The shared slow phase of the switch cases is
-``<out>/slow-g1_s<seed>.npz`` (its checkpoint at the switch) and ``.json`` (its series).
+``<out>/phase_slow-g1_s<seed>.npz`` (its checkpoint at the switch) and ``.json`` (its series);
+``phase_slow21-...`` from the 21-worm tangle.
 """
 from __future__ import annotations
 
@@ -84,7 +85,8 @@ CASES = {
     "switch21-g2": {"kind": "switch", "slow_gamma": SLOW_GAMMA_TANGLE, "gamma": 2.0,
                     "slow_ic": "21_worms_tangled_IC"},
 }
-SLOW_PREFIX = {"30_worms": "slow", "21_worms_tangled_IC": "slow21"}
+# the shared slow phases, named apart from the result files of the cases (slow-g0.125_s0.json)
+SLOW_PREFIX = {"30_worms": "phase_slow", "21_worms_tangled_IC": "phase_slow21"}
 COLUMNS = ("case", "seed", "phase", "t_s", "alpha_t", "alpha", "gamma", "T_c", "T_c_vertex",
            "T_L", "T_sW", "T_W", "T_f", "mean_degree", "largest_cluster", "head_speed")
 FAST_HEAD_STRIDE = 5              # steps of the fast dt between head frames (0.186 ms)
@@ -209,7 +211,7 @@ def _done(path: Path, budget: dict) -> dict | None:
 def slow_phase(args, gamma: float, seed: int, bar=None,
                ic: str = "30_worms") -> tuple[Path, dict]:
     """The slow run (``paper-s10``, 30 worms or the 21-worm tangle) to alpha t = t_slow_alpha:
-    its checkpoint and series (cached in ``<out>/slow[21]-g<gamma>_s<seed>.npz/.json``)."""
+    its checkpoint and series (cached in ``<out>/phase_slow[21]-g<gamma>_s<seed>.npz/.json``)."""
     out = Path(args.out)
     name = f"{SLOW_PREFIX[ic]}-g{gamma:g}_s{seed}"
     budget = {"fidelity": args.fidelity, "sample": args.sample, "t_slow_alpha": args.t_slow_alpha}
