@@ -4,6 +4,7 @@
     python -m benchmarks.bench_envs --quick    # fewer steps
     python -m benchmarks.bench_envs --json out.json
     python -m benchmarks.bench_envs --verdict  # + the gamma = 2 / 0.1 verdict, 10 seeds each
+                                               # (episodes to alpha t = 300, eq. 18's window)
     python -m benchmarks.bench_envs --verdict-only --fidelity fast --substeps 1   # retry off
 
 Single-env numbers pin the process to one core (``os.sched_setaffinity``) and step with random
@@ -23,6 +24,9 @@ from datetime import datetime, timezone
 
 import gymnasium as gym
 import numpy as np
+
+from wormenv._validate import check_positive
+from wormenv.params import preset
 
 TARGETS = {"MeanFieldTangle-v0": 1000.0, "WormTangle-v0": 200.0}
 
@@ -76,15 +80,23 @@ def vec_env_rate(env_id: str, n_envs: int, subproc: bool, steps: int) -> float:
     return rounds * n_envs / elapsed
 
 
-def late_contact_link(gamma: float, seed: int, **env_kwargs) -> dict:
+def late_contact_link(gamma: float, seed: int, alpha_t: float | None = None,
+                      **env_kwargs) -> dict:
     """One WormTangle-v0 episode with every worm (the agent too) on the gamma gait.
 
-    Returns T_c at the start, its mean over the last quarter of the episode (alpha t = 75-100
-    by default, the env's analogue of the paper's equilibrium average T_c^e), the final T_f,
-    whether the simulator blew up and how many simulator steps were taken in pieces.
+    ``alpha_t`` sets the episode's length in units of 1/alpha (``duration = alpha_t / alpha``;
+    None: the env's default, alpha t = 100). Returns T_c at the start, its mean over the last
+    quarter of the episode (at alpha_t = 300: alpha t = 225-300, inside eq. 18's window
+    alpha t > 200 for the equilibrium average T_c^e), the final T_f, whether the simulator blew
+    up and how many simulator steps were taken in pieces.
     """
     from agents import ChiralityGait
 
+    if alpha_t is not None:
+        if "duration" in env_kwargs:
+            raise ValueError("alpha_t and duration: give one of the two")
+        alpha = env_kwargs.get("alpha") or preset(env_kwargs.get("preset", "paper-slow")).drive.alpha
+        env_kwargs["duration"] = check_positive("alpha_t", alpha_t) / alpha
     env = make("WormTangle-v0", gamma=gamma, **env_kwargs)
     gait = ChiralityGait.for_env(env, gamma, seed=seed)
     _, info = env.reset(seed=seed)
@@ -102,11 +114,11 @@ def late_contact_link(gamma: float, seed: int, **env_kwargs) -> dict:
             "steps": len(series), "substepped": substepped}
 
 
-def verdict(gammas=(2.0, 0.1), seeds=range(10), **env_kwargs) -> list:
+def verdict(gammas=(2.0, 0.1), seeds=range(10), alpha_t=300.0, **env_kwargs) -> list:
     rows = []
     for gamma in gammas:
         for seed in seeds:
-            rows.append(late_contact_link(gamma, seed, **env_kwargs))
+            rows.append(late_contact_link(gamma, seed, alpha_t=alpha_t, **env_kwargs))
             r = rows[-1]
             print(f"gamma {gamma:<5g} seed {seed:<3d} T_c late {r['late']:6.2f}  T_f "
                   f"{r['tangled_fraction']:.3f}  steps {r['steps']:5d}  substepped "
@@ -124,6 +136,9 @@ def main(argv=None) -> int:
                         help="only the verdict (no speed runs)")
     parser.add_argument("--fidelity", nargs="+", default=["fast", "paper"],
                         help="fidelity presets of the verdict")
+    parser.add_argument("--alpha-t", type=float, default=300.0,
+                        help="verdict episode length in alpha t (default 300: the late quarter, "
+                             "225-300, lies in eq. 18's window alpha t > 200)")
     parser.add_argument("--substeps", type=int, default=None,
                         help="Fidelity.substeps for the verdict (1: no retry in substeps)")
     args = parser.parse_args(argv)
@@ -161,7 +176,7 @@ def main(argv=None) -> int:
             fid = FIDELITY_PRESETS[fidelity]
             if args.substeps is not None:
                 fid = fid.replace(substeps=args.substeps)
-            rows = verdict(fidelity=fid)
+            rows = verdict(fidelity=fid, alpha_t=args.alpha_t)
             report["verdict"][fidelity] = rows
             for gamma in (2.0, 0.1):
                 late = [r["late"] for r in rows if r["gamma"] == gamma]

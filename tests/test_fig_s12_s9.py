@@ -11,7 +11,8 @@ from benchmarks import fig_s9, fig_s12_ou as s12
 from wormenv.topology import tangle_spacing, tangle_stats
 
 
-def test_cases_are_the_supplements_panels():
+def test_cases_are_the_supplements_panels(reference_dir):
+    # the fast cases start from the authors' 21-worm tangle (../shared/reference)
     # Fig. S12D: slow worms, phi / alpha = 1.6; E: fast worms, 0.05; sigma / (q sqrt(2 phi)) = 0.1
     assert {c.phi_over_alpha for c in s12.CASES.values() if c.panel == "D"} == {1.6}
     assert {c.phi_over_alpha for c in s12.CASES.values() if c.panel == "E"} == {0.05}
@@ -44,7 +45,7 @@ def test_ou_force_reaches_its_stationary_spread():
         assert sp["n"] > 0 and sp["n"] % 8 == 0                    # whole samples of 8 heads
 
 
-def test_fig_s12_main_resumes_and_reports(tmp_path):
+def test_fig_s12_main_resumes_and_reports(tmp_path, reference_dir):
     argv = ["--seeds", "0", "--alpha-t", "12", "--cases", "fast_tangling", "--out",
             str(tmp_path), "--no-progress"]
     assert s12.main(argv) == 0
@@ -81,7 +82,7 @@ def test_paired_difference_and_its_standard_error():
     assert p["diff"][1] == pytest.approx(np.std([0.5, 1.5], ddof=1) / np.sqrt(2))
 
 
-def test_fig_s9_quick(tmp_path):
+def test_fig_s9_quick(tmp_path, reference_dir):
     assert fig_s9.main(["--seeds", "0", "--alpha-t", "12", "--out", str(tmp_path),
                         "--cases", "fast_tangling", "slow_tangling", "--no-progress"]) == 0
     summary = json.loads((tmp_path / "fig_s9.json").read_text())
@@ -109,7 +110,7 @@ def test_fig_s9_quick(tmp_path):
     assert fast["l_0"][0] == pytest.approx(3.94, abs=0.01)
     assert fast["all_vertex"]["at"]["1.25"] > 2.0            # and it is still tangled
     ref = summary["authors"]
-    if ref is not None:                                      # ../shared/reference present
+    if ref is not None:                                      # the authors' stored run
         assert ref["tangle"]["vertex"]["at"]["1.25"] == pytest.approx(4.775, abs=0.005)
         at = ref["tangle"]["vertex"]["at"]
         assert at["1.0"] < 1.0 < 4.0 < at["1.25"]            # Fig. S9E's jump at 1 -> 1.25 h
