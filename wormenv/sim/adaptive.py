@@ -41,7 +41,7 @@ from numba import njit
 
 from wormenv.geometry import closest_parameters
 from wormenv.periodic import wrap
-from wormenv.sim.contact import _arc_gap, _chord_ends
+from wormenv.sim.contact import _arc_gap, _chord_ends, link_pair_frame
 
 # A vertex moving further than this fraction of the worm radius in one step is a failed step:
 # at the paper's speeds a head moves about 0.08 h per step.
@@ -128,26 +128,13 @@ def deepest_contact(x, link_pairs, vertex_pairs, C):
         scale = C.contact / two_h
         for q in range(link_pairs.shape[0]):
             wa, i, wb, j = link_pairs[q, 0], link_pairs[q, 1], link_pairs[q, 2], link_pairs[q, 3]
-            d10 = x[wa, i + 1, 0] - x[wa, i, 0]
-            d11 = x[wa, i + 1, 1] - x[wa, i, 1]
-            d12 = x[wa, i + 1, 2] - x[wa, i, 2]
-            d20 = x[wb, j + 1, 0] - x[wb, j, 0]
-            d21 = x[wb, j + 1, 1] - x[wb, j, 1]
-            d22 = x[wb, j + 1, 2] - x[wb, j, 2]
-            li2 = d10 * d10 + d11 * d11 + d12 * d12
-            lj2 = d20 * d20 + d21 * d21 + d22 * d22
             # the image of link j nearest link i by midpoints, as the contact kernel takes it
-            m0 = x[wa, i, 0] - x[wb, j, 0] + 0.5 * (d10 - d20)
-            m1 = x[wa, i, 1] - x[wb, j, 1] + 0.5 * (d11 - d21)
-            m2 = x[wa, i, 2] - x[wb, j, 2] + 0.5 * (d12 - d22)
-            w0, w1, w2 = wrap(m0, box[0]), wrap(m1, box[1]), wrap(m2, box[2])
+            (d10, d11, d12, d20, d21, d22, li2, lj2, q0, q1, q2,
+             w0, w1, w2) = link_pair_frame(x, wa, i, wb, j, box)
             if w0 * w0 + w1 * w1 + w2 * w2 >= 2.0 * two_h * two_h + li2 + lj2:
                 continue
             if wa == wb and _arc_gap(x, wa, i, j) <= two_h:
                 continue
-            q0 = w0 - 0.5 * (d10 - d20)
-            q1 = w1 - 0.5 * (d11 - d21)
-            q2 = w2 - 0.5 * (d12 - d22)
             s, t = closest_parameters(q0, q1, q2, d10, d11, d12, d20, d21, d22)
             r0 = q0 + s * d10 - t * d20
             r1 = q1 + s * d11 - t * d21

@@ -169,6 +169,39 @@ def _arc_gap(x, w, i, j):
 
 
 @njit(cache=True)
+def link_pair_frame(x, wa, i, wb, j, box):
+    """The geometry of link (wa, i) against the image of link (wb, j) nearest it by midpoints.
+
+    Returns the edge vectors e_i, e_j (3 + 3), their squared lengths |e_i|^2, |e_j|^2, the
+    vector q = x_i - x_j to link i's first vertex from link j's image and m, the midpoint of
+    link i less that of link j's image: 14 floats. ``box`` as in ``wormenv.periodic`` (all
+    periodic wrapping of a link pair happens here, through ``wrap``). Shared by the segment
+    contact kernel, its stiffness and the step control's stiffest-contact check.
+    """
+    d10 = x[wa, i + 1, 0] - x[wa, i, 0]
+    d11 = x[wa, i + 1, 1] - x[wa, i, 1]
+    d12 = x[wa, i + 1, 2] - x[wa, i, 2]
+    d20 = x[wb, j + 1, 0] - x[wb, j, 0]
+    d21 = x[wb, j + 1, 1] - x[wb, j, 1]
+    d22 = x[wb, j + 1, 2] - x[wb, j, 2]
+    li2 = d10 * d10 + d11 * d11 + d12 * d12
+    lj2 = d20 * d20 + d21 * d21 + d22 * d22
+    q0 = x[wa, i, 0] - x[wb, j, 0]
+    q1 = x[wa, i, 1] - x[wb, j, 1]
+    q2 = x[wa, i, 2] - x[wb, j, 2]
+    m0 = q0 + 0.5 * (d10 - d20)
+    m1 = q1 + 0.5 * (d11 - d21)
+    m2 = q2 + 0.5 * (d12 - d22)
+    w0 = wrap(m0, box[0])
+    w1 = wrap(m1, box[1])
+    w2 = wrap(m2, box[2])
+    q0 += w0 - m0
+    q1 += w1 - m1
+    q2 += w2 - m2
+    return d10, d11, d12, d20, d21, d22, li2, lj2, q0, q1, q2, w0, w1, w2
+
+
+@njit(cache=True)
 def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
     """The body of :func:`segment_link_contact`; ``box`` as in ``wormenv.periodic``."""
     two_h = 2.0 * h_eff
@@ -176,30 +209,11 @@ def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        d10 = x[wa, i + 1, 0] - x[wa, i, 0]
-        d11 = x[wa, i + 1, 1] - x[wa, i, 1]
-        d12 = x[wa, i + 1, 2] - x[wa, i, 2]
-        d20 = x[wb, j + 1, 0] - x[wb, j, 0]
-        d21 = x[wb, j + 1, 1] - x[wb, j, 1]
-        d22 = x[wb, j + 1, 2] - x[wb, j, 2]
-        li2 = d10 * d10 + d11 * d11 + d12 * d12
-        lj2 = d20 * d20 + d21 * d21 + d22 * d22
-        q0 = x[wa, i, 0] - x[wb, j, 0]
-        q1 = x[wa, i, 1] - x[wb, j, 1]
-        q2 = x[wa, i, 2] - x[wb, j, 2]
+        # the image of link j nearest link i (by midpoints) is the one that can touch it
+        (d10, d11, d12, d20, d21, d22, li2, lj2, q0, q1, q2,
+         m0, m1, m2) = link_pair_frame(x, wa, i, wb, j, box)
         # Bounding spheres about the midpoints stop most listed pairs (the Verlet skin) before
         # any square root: (2h + (|e_i| + |e_j|)/2)^2 <= 2 (2h)^2 + |e_i|^2 + |e_j|^2.
-        m0 = q0 + 0.5 * (d10 - d20)
-        m1 = q1 + 0.5 * (d11 - d21)
-        m2 = q2 + 0.5 * (d12 - d22)
-        # the image of link j nearest link i (by midpoints) is the one that can touch it
-        w0 = wrap(m0, box[0])
-        w1 = wrap(m1, box[1])
-        w2 = wrap(m2, box[2])
-        q0 += w0 - m0
-        q1 += w1 - m1
-        q2 += w2 - m2
-        m0, m1, m2 = w0, w1, w2
         mm2 = m0 * m0 + m1 * m1 + m2 * m2
         if mm2 >= 2.0 * two_h * two_h + li2 + lj2:
             continue
@@ -516,26 +530,8 @@ def segment_link_contact_stiffness(x, pairs, K, h_eff, p0, box, rest_length, mov
     n = x.shape[1]
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        d10 = x[wa, i + 1, 0] - x[wa, i, 0]
-        d11 = x[wa, i + 1, 1] - x[wa, i, 1]
-        d12 = x[wa, i + 1, 2] - x[wa, i, 2]
-        d20 = x[wb, j + 1, 0] - x[wb, j, 0]
-        d21 = x[wb, j + 1, 1] - x[wb, j, 1]
-        d22 = x[wb, j + 1, 2] - x[wb, j, 2]
-        li2 = d10 * d10 + d11 * d11 + d12 * d12
-        lj2 = d20 * d20 + d21 * d21 + d22 * d22
-        q0 = x[wa, i, 0] - x[wb, j, 0]
-        q1 = x[wa, i, 1] - x[wb, j, 1]
-        q2 = x[wa, i, 2] - x[wb, j, 2]
-        m0 = q0 + 0.5 * (d10 - d20)
-        m1 = q1 + 0.5 * (d11 - d21)
-        m2 = q2 + 0.5 * (d12 - d22)
-        w0 = wrap(m0, box[0])
-        w1 = wrap(m1, box[1])
-        w2 = wrap(m2, box[2])
-        q0 += w0 - m0
-        q1 += w1 - m1
-        q2 += w2 - m2
+        (d10, d11, d12, d20, d21, d22, li2, lj2, q0, q1, q2,
+         w0, w1, w2) = link_pair_frame(x, wa, i, wb, j, box)
         if w0 * w0 + w1 * w1 + w2 * w2 >= 2.0 * two_h * two_h + li2 + lj2:
             continue
         if wa == wb and _arc_gap(x, wa, i, j) <= two_h:
