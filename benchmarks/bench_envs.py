@@ -109,8 +109,10 @@ def late_contact_link(gamma: float, seed: int, alpha_t: float | None = None,
         done = terminated or truncated
     env.close()
     late = series[-max(1, len(series) // 4):]
-    return {"gamma": gamma, "seed": seed, "start": start, "late": float(np.mean(late)),
-            "tangled_fraction": info["tangled_fraction"], "unstable": info["unstable"],
+    # plain Python scalars: the env's info holds numpy ones, which json cannot write
+    return {"gamma": gamma, "seed": seed, "start": float(start), "late": float(np.mean(late)),
+            "tangled_fraction": float(info["tangled_fraction"]),
+            "unstable": bool(info["unstable"]),
             "steps": len(series), "substepped": substepped}
 
 
