@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wormenv.io import jsonable
+
 # The columns of evaluation.csv / .md (NaN where a column does not apply to the env).
 COLUMNS = (
     "policy",             # name
@@ -531,12 +533,12 @@ def run(args) -> int:
                                  out / "side_by_side.gif")
         print(f"video -> {gif} (left {next(iter(gammas))}, right {learned[0]}; "
               f"seed {args.first_seed}, the agent's worm in red)")
-    (out / "evaluation.json").write_text(json.dumps(
+    (out / "evaluation.json").write_text(json.dumps(jsonable(
         {"config": config, "seeds": list(seeds), "rows": rows,
          "returns": {n: r["returns"] for n, r in results.items()},
          # per seed, so that runs made in separate processes can be paired afterwards
          "per_seed": {n: per_seed(r, config["env_id"], config.get("env_kwargs"))
-                      for n, r in results.items()}}, indent=2))
+                      for n, r in results.items()}}, strict=True), indent=2, allow_nan=False))
     return 0
 
 

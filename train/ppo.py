@@ -51,6 +51,7 @@ from agents.trained import (NORMALIZER_FILE, apply_normalizer, build_policy_kwar
                             read_normalizer, read_policy_weights, read_zip_counters,
                             save_normalizer)
 from wormenv.envs.cli import parse_assignment
+from wormenv.io import jsonable
 
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "ppo.yml"
 EXTRAS_BLOCK = "wormenv"     # the YAML block RL Zoo ignores (not an env id)
@@ -517,7 +518,9 @@ def train(config: dict, run_dir, *, resume: bool = False, progress_bar: bool = F
                 if resume and (run / "results.json").exists() else None)
     if previous:
         results["earlier"] = previous
-    (run / "results.json").write_text(json.dumps(results, indent=2))
+    # strict JSON: a time never reached (NaN in memory) is written as null
+    (run / "results.json").write_text(json.dumps(jsonable(results, strict=True), indent=2,
+                                                 allow_nan=False))
     return results
 
 

@@ -19,16 +19,23 @@ import numpy as np
 from wormenv.params import SIM_LENGTH_MM
 
 
-def jsonable(value):
-    """numpy scalars and arrays to plain Python, so that meta and headers survive JSON."""
+def jsonable(value, strict: bool = False):
+    """numpy scalars and arrays to plain Python, so that meta and headers survive JSON.
+
+    ``strict``: NaN and inf become ``None`` (JSON ``null``), so the text is standard JSON that
+    any reader takes; result files use it ("never reached" is a NaN in memory). Without it they
+    stay, for headers whose readers are ours (an open box is ``inf``).
+    """
     if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v, strict) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
+        return [jsonable(v, strict) for v in value]
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return jsonable(value.tolist(), strict) if strict else value.tolist()
     if isinstance(value, np.generic):
-        return value.item()
+        value = value.item()
+    if strict and isinstance(value, float) and not np.isfinite(value):
+        return None
     return value
 
 

@@ -18,6 +18,12 @@ TINY = ["n_envs=2", "n_steps=256", "batch_size=128", "n_epochs=2", "normalize=tr
         "gammas=[2.0]"]
 
 
+def _strict_json(path):
+    """The file read as standard JSON: NaN or Infinity (which Python writes by default) fail."""
+    return json.loads(path.read_text(),
+                      parse_constant=lambda c: pytest.fail(f"{path.name} holds {c}"))
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     """1024 steps of PPO with VecNormalize on MeanFieldTangle-v0 (seed 3)."""
@@ -59,7 +65,7 @@ def test_a_run_writes_config_seed_results_curve_checkpoints_and_tensorboard(tiny
     assert config["seed"] == 3 and config["env_id"] == "MeanFieldTangle-v0"
     assert "stable_baselines3" in config["versions"]
     assert results["timesteps"] == 1024
-    assert json.loads((run / "results.json").read_text())["timesteps"] == 1024
+    assert _strict_json(run / "results.json")["timesteps"] == 1024
     rows = {r["policy"]: r for r in results["comparison"]["rows"]}
     assert set(rows) == {"ppo", "gait_gamma_2"} and rows["ppo"]["episodes"] == 3
     assert results["evaluation"]["ppo"]["n_episodes"] == 3          # compare()'s form
@@ -174,7 +180,7 @@ def test_evaluate_writes_the_documented_columns_plots_and_video(tiny_run, tmp_pa
     by = {r["policy"]: r for r in rows}
     assert float(by["tiny"]["diff_return_mean"]) == 0.0          # the reference is the model
     # paired differences are differences of the per-seed returns
-    saved = json.loads((out / "evaluation.json").read_text())
+    saved = _strict_json(out / "evaluation.json")
     diff = np.subtract(saved["returns"]["gait_gamma_2"], saved["returns"]["tiny"])
     assert float(by["gait_gamma_2"]["diff_return_mean"]) == pytest.approx(diff.mean())
     assert float(by["straight"]["effort"]) == 0.0 and float(by["gait_gamma_2"]["effort"]) == 1.0
