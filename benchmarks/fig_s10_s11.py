@@ -164,8 +164,10 @@ def plot(runs: list[dict], path: Path) -> Path:
             pts = [(r["gamma"], r[key], r["tc_e"]) for r in rs if r[key] is not None]
             if not pts:
                 continue
-            g, y, tc = map(np.asarray, zip(*pts))
-            color = np.where(tc > TANGLED_TC, "purple", "green")
+            g, y = np.asarray([p[0] for p in pts]), np.asarray([p[1] for p in pts])
+            # a run that ended early (unstable) has T_f(200) but no T_c^e: grey
+            color = ["grey" if tc is None else "purple" if tc > TANGLED_TC else "green"
+                     for _, _, tc in pts]
             ax.scatter(g, y, marker=marker, c=color, s=40 if marker == "s" else 70,
                        alpha=0.8, label=f"{ic.split('_')[0]} worms")
             gs = sorted(set(g))
@@ -180,7 +182,7 @@ def plot(runs: list[dict], path: Path) -> Path:
         ax.set_ylabel(label)
         ax.axvline(SUPPLEMENT["gamma_c"], color="k", lw=0.6, ls="--")
     axes[0].legend(fontsize=7)
-    fig.suptitle("Fig. S11 reproduced: paper-s10, fidelity paper (purple: T_c^e > 2)", fontsize=9)
+    fig.suptitle("Fig. S11 reproduced: paper-s10, fidelity paper (purple: T_c^e > 2; grey: ended early)", fontsize=9)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
