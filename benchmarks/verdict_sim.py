@@ -35,7 +35,10 @@ def t_c_equilibrium(fidelity: str, gamma: float, seed: int,
                                 scene=scene)
     alpha = sim.params.drive.alpha
     t0 = time.perf_counter()
-    traj = sim.run(alpha_t / alpha, record_every=2.0 / alpha)        # a frame per alpha t = 2
+    # whole steps past alpha_t: a run rounded to the nearest step can end a fraction of a step
+    # short of it (at dt x2 or x4), which eq. 18's window refuses
+    n_steps = int(np.floor(alpha_t / alpha / sim.dt)) + 1
+    traj = sim.run(n_steps * sim.dt, record_every=2.0 / alpha)       # a frame per alpha t = 2
     wall = time.perf_counter() - t0
     late = np.nonzero(traj.times * alpha > EQUILIBRIUM_START)[0]
     at_200 = int(np.argmin(np.abs(traj.times * alpha - EQUILIBRIUM_START)))
