@@ -135,10 +135,13 @@ def test_a_killed_task_is_retried_and_a_failing_point_is_reported(tmp_path, ray_
 
 
 def test_an_interrupted_sweep_reruns_only_what_is_missing(tmp_path, ray_session):
+    # 24 points of ~0.5 CPU s on 2 workers: seconds of work left when the second result lands
+    # (with 8 points an idle machine finished the sweep before the interrupt arrived)
+    seeds = list(range(10, 22))
+    n_points = 2 * len(seeds)
     spec_path = tmp_path / "tiny.yaml"
     spec_path.write_text(yaml.safe_dump({"kind": "simulate", "name": "tiny", "fixed": TINY,
-                                         "grid": {"gamma": [0.125, 2.0],
-                                                  "seed": [10, 11, 12, 13]}}))
+                                         "grid": {"gamma": [0.125, 2.0], "seed": seeds}}))
     out = tmp_path / "int"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO)] + sys.path)}
     proc = subprocess.Popen([sys.executable, "-m", "wormenv.cli", "sweep", str(spec_path),
@@ -156,14 +159,14 @@ def test_an_interrupted_sweep_reruns_only_what_is_missing(tmp_path, ray_session)
     assert code == 130, log                              # the CLI's "interrupted" status
     assert "interrupted" in log
     files = sorted((out / "results").glob("[!.]*.json"))
-    assert 2 <= len(files) < 8, log
+    assert 2 <= len(files) < n_points, log
     before = {p.name: p.read_bytes() for p in files}
     for data in before.values():
         assert json.loads(data)["status"] == "ok"         # whole files only
     spec = parse_spec(yaml.safe_load(spec_path.read_text()))
     summary = run_sweep(spec, out, progress=False)
-    assert summary.skipped == len(before) and len(summary.ran) == 8 - len(before)
-    assert len(_results(out)) == 8
+    assert summary.skipped == len(before) and len(summary.ran) == n_points - len(before)
+    assert len(_results(out)) == n_points
     for name, data in before.items():
         assert (out / "results" / name).read_bytes() == data
     assert not list((out / "running").glob("*.json"))

@@ -240,7 +240,14 @@ class _RayBackend:
             return ready[0], exc
 
     def cancel(self, handles):
-        for ref in handles:
+        # Cancel only what has not finished: cancelling a task whose result is arriving races
+        # with Ray's completion callback and can abort the driver (with Ray 2.61 here, about
+        # one interrupt in four: "Check failed ... Tried to complete task that was not
+        # pending"; the same kind of race as ray-project/ray PR 54798).
+        if not handles:
+            return
+        _, running = self.ray.wait(list(handles), num_returns=len(handles), timeout=0)
+        for ref in running:
             self.ray.cancel(ref, force=True)
 
 
