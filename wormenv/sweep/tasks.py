@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from wormenv._validate import check_int, check_positive
+from wormenv.io import jsonable
 # alpha t after which T_c is averaged into T_c^e (eq. 18; T_f is read there, eq. 20), and the
 # length of that window the topology module asks for
 from wormenv.topology.stats import EQUILIBRIUM_MIN_WINDOW, EQUILIBRIUM_START
@@ -413,7 +414,9 @@ class EvaluateTask:
         policies = {"policy": policy, **{f"gait_gamma_{g:g}": g for g in c["gammas"]}}
         evaluation = compare(policies, c["env"], c["env_kwargs"], c["episodes"], c["first_seed"])
         return TaskOutput(evaluation_measures(evaluation, "policy"),
-                          {"evaluation.json": json.dumps(evaluation, indent=2).encode()})
+                          # standard JSON: a time never reached (NaN in memory) as null
+                          {"evaluation.json": json.dumps(jsonable(evaluation, strict=True),
+                                                         indent=2, allow_nan=False).encode()})
 
 
 TASKS = {"simulate": SimulateTask(), "train": TrainTask(), "evaluate": EvaluateTask()}
