@@ -136,7 +136,6 @@ def test_a_killed_task_is_retried_and_a_failing_point_is_reported(tmp_path, ray_
 
 def test_an_interrupted_sweep_reruns_only_what_is_missing(tmp_path, ray_session):
     # 24 points of ~0.5 CPU s on 2 workers: seconds of work left when the second result lands
-    # (with 8 points an idle machine finished the sweep before the interrupt arrived)
     seeds = list(range(10, 22))
     n_points = 2 * len(seeds)
     spec_path = tmp_path / "tiny.yaml"
@@ -144,9 +143,13 @@ def test_an_interrupted_sweep_reruns_only_what_is_missing(tmp_path, ray_session)
                                          "grid": {"gamma": [0.125, 2.0], "seed": seeds}}))
     out = tmp_path / "int"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO)] + sys.path)}
+    # The child gets SIGINT's default action back: a suite started in the background of a
+    # non-interactive shell (`make test &`) runs with SIGINT ignored, and the child would
+    # inherit that and never see the interrupt (the CI failures of 08:38 and 08:55 UTC).
     proc = subprocess.Popen([sys.executable, "-m", "wormenv.cli", "sweep", str(spec_path),
                              "--out", str(out), "--address", ray_session, "--quiet"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _wait_for(lambda: len(list((out / "results").glob("[!.]*.json"))) >= 2
                   or proc.poll() is not None, timeout=180)
