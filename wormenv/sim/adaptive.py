@@ -39,9 +39,8 @@ import math
 
 from numba import njit
 
-from wormenv.geometry import closest_parameters
 from wormenv.periodic import wrap
-from wormenv.sim.contact import _arc_gap, _chord_ends, link_pair_frame
+from wormenv.sim.contact import _chord_ends, segment_pair_gap
 
 # A vertex moving further than this fraction of the worm radius in one step is a failed step:
 # at the paper's speeds a head moves about 0.08 h per step.
@@ -129,17 +128,10 @@ def deepest_contact(x, link_pairs, vertex_pairs, C):
         for q in range(link_pairs.shape[0]):
             wa, i, wb, j = link_pairs[q, 0], link_pairs[q, 1], link_pairs[q, 2], link_pairs[q, 3]
             # the image of link j nearest link i by midpoints, as the contact kernel takes it
-            (d10, d11, d12, d20, d21, d22, li2, lj2, q0, q1, q2,
-             w0, w1, w2) = link_pair_frame(x, wa, i, wb, j, box)
-            if w0 * w0 + w1 * w1 + w2 * w2 >= 2.0 * two_h * two_h + li2 + lj2:
+            d, _, _, _, _, _, li2, lj2 = segment_pair_gap(x, wa, i, wb, j, box, two_h)
+            if d < 0.0:
                 continue
-            if wa == wb and _arc_gap(x, wa, i, j) <= two_h:
-                continue
-            s, t = closest_parameters(q0, q1, q2, d10, d11, d12, d20, d21, d22)
-            r0 = q0 + s * d10 - t * d20
-            r1 = q1 + s * d11 - t * d21
-            r2 = q2 + s * d12 - t * d22
-            p = 1.0 - math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) / two_h
+            p = 1.0 - d / two_h
             if p <= 0.0:
                 continue
             deepest = max(deepest, p)

@@ -202,6 +202,28 @@ def link_pair_frame(x, wa, i, wb, j, box):
 
 
 @njit(cache=True)
+def segment_pair_gap(x, wa, i, wb, j, box, two_h):
+    """Closest points of link (wa, i) and the nearest image of link (wb, j) when they can touch.
+
+    Returns (d, s, t, r0, r1, r2, li2, lj2): d = |r| the closest distance, r = x_i(s) -
+    x_j(t), the links' squared lengths; d = -1 when the pair is out of reach (the bounding
+    spheres about the midpoints miss, or links of one worm within 2 h of arc). Shared by the
+    segment contact stiffness and the step control's deepest-contact check.
+    """
+    (d10, d11, d12, d20, d21, d22, li2, lj2, q0, q1, q2,
+     w0, w1, w2) = link_pair_frame(x, wa, i, wb, j, box)
+    if w0 * w0 + w1 * w1 + w2 * w2 >= 2.0 * two_h * two_h + li2 + lj2:
+        return -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, li2, lj2
+    if wa == wb and _arc_gap(x, wa, i, j) <= two_h:
+        return -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, li2, lj2
+    s, t = closest_parameters(q0, q1, q2, d10, d11, d12, d20, d21, d22)
+    r0 = q0 + s * d10 - t * d20
+    r1 = q1 + s * d11 - t * d21
+    r2 = q2 + s * d12 - t * d22
+    return math.sqrt(r0 * r0 + r1 * r1 + r2 * r2), s, t, r0, r1, r2, li2, lj2
+
+
+@njit(cache=True)
 def _segment_link_contact(x, pairs, K, h_eff, p0, forces, box, rest_length):
     """The body of :func:`segment_link_contact`; ``box`` as in ``wormenv.periodic``."""
     two_h = 2.0 * h_eff
@@ -311,9 +333,28 @@ def _chord_ends(k, n_vertices):
 
 
 @njit(cache=True)
+def _chord(x, w, k):
+    """Vertex k of worm w's chord c_k = factor (x_hi - x_lo): (lo, hi, factor, and the three
+    components of x_hi - x_lo), the vertex contact's weight and its gradient's support."""
+    lo, hi, fac = _chord_ends(k, x.shape[1])
+    return (lo, hi, fac, x[w, hi, 0] - x[w, lo, 0], x[w, hi, 1] - x[w, lo, 1],
+            x[w, hi, 2] - x[w, lo, 2])
+
+
+@njit(cache=True)
+def _add_pair_force(forces, wa, a, wb, b, scale, r0, r1, r2):
+    """+scale r on vertex (wa, a) and -scale r on (wb, b): a central pair force."""
+    forces[wa, a, 0] += scale * r0
+    forces[wa, a, 1] += scale * r1
+    forces[wa, a, 2] += scale * r2
+    forces[wb, b, 0] -= scale * r0
+    forces[wb, b, 1] -= scale * r1
+    forces[wb, b, 2] -= scale * r2
+
+
+@njit(cache=True)
 def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length, dot_weight):
     """The body of :func:`vertex_contact`; ``box`` as in ``wormenv.periodic``."""
-    n_vertices = x.shape[1]
     two_h = 2.0 * h_eff
     fixed_weight = rest_length > 0.0
     energy = 0.0
@@ -330,47 +371,26 @@ def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length, dot_weight
             w = rest_length * rest_length
             energy += two_h * w * contact_energy_density(p, K, p0)
             if d > _TINY:
-                scale = w * contact_force_magnitude(p, K, p0) / d
-                forces[wa, a, 0] += scale * r0
-                forces[wa, a, 1] += scale * r1
-                forces[wa, a, 2] += scale * r2
-                forces[wb, b, 0] -= scale * r0
-                forces[wb, b, 1] -= scale * r1
-                forces[wb, b, 2] -= scale * r2
+                _add_pair_force(forces, wa, a, wb, b, w * contact_force_magnitude(p, K, p0) / d,
+                                r0, r1, r2)
             continue
-        lo_a, hi_a, fac_a = _chord_ends(a, n_vertices)
-        lo_b, hi_b, fac_b = _chord_ends(b, n_vertices)
-        ca0 = x[wa, hi_a, 0] - x[wa, lo_a, 0]
-        ca1 = x[wa, hi_a, 1] - x[wa, lo_a, 1]
-        ca2 = x[wa, hi_a, 2] - x[wa, lo_a, 2]
-        cb0 = x[wb, hi_b, 0] - x[wb, lo_b, 0]
-        cb1 = x[wb, hi_b, 1] - x[wb, lo_b, 1]
-        cb2 = x[wb, hi_b, 2] - x[wb, lo_b, 2]
+        lo_a, hi_a, fac_a, ca0, ca1, ca2 = _chord(x, wa, a)
+        lo_b, hi_b, fac_b, cb0, cb1, cb2 = _chord(x, wb, b)
         v = contact_energy_density(p, K, p0)
         if dot_weight:
             # the authors' weight |c_a . c_b|, held fixed in the force (as paper link contact)
             w = fac_a * fac_b * abs(ca0 * cb0 + ca1 * cb1 + ca2 * cb2)
             energy += two_h * w * v
             if d > _TINY:
-                scale = w * contact_force_magnitude(p, K, p0) / d
-                forces[wa, a, 0] += scale * r0
-                forces[wa, a, 1] += scale * r1
-                forces[wa, a, 2] += scale * r2
-                forces[wb, b, 0] -= scale * r0
-                forces[wb, b, 1] -= scale * r1
-                forces[wb, b, 2] -= scale * r2
+                _add_pair_force(forces, wa, a, wb, b, w * contact_force_magnitude(p, K, p0) / d,
+                                r0, r1, r2)
             continue
         la = fac_a * math.sqrt(ca0 * ca0 + ca1 * ca1 + ca2 * ca2)
         lb = fac_b * math.sqrt(cb0 * cb0 + cb1 * cb1 + cb2 * cb2)
         energy += two_h * la * lb * v
         if d > _TINY:
-            scale = la * lb * contact_force_magnitude(p, K, p0) / d
-            forces[wa, a, 0] += scale * r0
-            forces[wa, a, 1] += scale * r1
-            forces[wa, a, 2] += scale * r2
-            forces[wb, b, 0] -= scale * r0
-            forces[wb, b, 1] -= scale * r1
-            forces[wb, b, 2] -= scale * r2
+            _add_pair_force(forces, wa, a, wb, b, la * lb * contact_force_magnitude(p, K, p0) / d,
+                            r0, r1, r2)
         # grad |c_a| = fac^2 (x_hi - x_lo) / |c_a| at x_hi; _add_length_gradient divides by
         # its last argument, so pass |c_a| / fac^2.
         if la > _TINY:
@@ -530,18 +550,8 @@ def segment_link_contact_stiffness(x, pairs, K, h_eff, p0, box, rest_length, mov
     n = x.shape[1]
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        (d10, d11, d12, d20, d21, d22, li2, lj2, q0, q1, q2,
-         w0, w1, w2) = link_pair_frame(x, wa, i, wb, j, box)
-        if w0 * w0 + w1 * w1 + w2 * w2 >= 2.0 * two_h * two_h + li2 + lj2:
-            continue
-        if wa == wb and _arc_gap(x, wa, i, j) <= two_h:
-            continue
-        s, t = closest_parameters(q0, q1, q2, d10, d11, d12, d20, d21, d22)
-        r0 = q0 + s * d10 - t * d20
-        r1 = q1 + s * d11 - t * d21
-        r2 = q2 + s * d12 - t * d22
-        d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-        if d <= _TINY:
+        d, s, t, r0, r1, r2, li2, lj2 = segment_pair_gap(x, wa, i, wb, j, box, two_h)
+        if d <= _TINY:              # out of reach (-1) or no direction
             continue
         p = 1.0 - d / two_h
         n0, n1, n2 = r0 / d, r1 / d, r2 / d
@@ -590,14 +600,8 @@ def vertex_contact_stiffness(x, pairs, K, h_eff, p0, box, rest_length, dot_weigh
         if fixed_weight:
             w = rest_length * rest_length
         else:
-            lo_a, hi_a, fac_a = _chord_ends(a, n)
-            lo_b, hi_b, fac_b = _chord_ends(b, n)
-            ca0 = x[wa, hi_a, 0] - x[wa, lo_a, 0]
-            ca1 = x[wa, hi_a, 1] - x[wa, lo_a, 1]
-            ca2 = x[wa, hi_a, 2] - x[wa, lo_a, 2]
-            cb0 = x[wb, hi_b, 0] - x[wb, lo_b, 0]
-            cb1 = x[wb, hi_b, 1] - x[wb, lo_b, 1]
-            cb2 = x[wb, hi_b, 2] - x[wb, lo_b, 2]
+            _, _, fac_a, ca0, ca1, ca2 = _chord(x, wa, a)
+            _, _, fac_b, cb0, cb1, cb2 = _chord(x, wb, b)
             if dot_weight:
                 w = fac_a * fac_b * abs(ca0 * cb0 + ca1 * cb1 + ca2 * cb2)
             else:
