@@ -8,6 +8,7 @@ import pytest
 
 from wormenv.errors import SimulationUnstable
 from wormenv.params import preset
+from tests.sim.shapes import crossing_pair
 from wormenv.sim import Fidelity, Scene, Simulator
 
 QUIET = Fidelity(noise=False, name="quiet")
@@ -282,19 +283,6 @@ def test_blow_up_raises_and_keeps_the_last_good_state():
 
 
 # --- topology: contact models ---------------------------------------------------------------
-def crossing_pair(gap=1.6):
-    """Worm 0 along x, worm 1 along y just above it (z gap ``gap`` mm), pressed together."""
-    worm = preset("paper-slow").worm
-    s = np.linspace(-0.5 * worm.length, 0.5 * worm.length, worm.n_vertices)
-    x = np.zeros((2, worm.n_vertices, 3))
-    x[0, :, 0] = s
-    x[0, :, 2] = 3.0
-    x[1, :, 0] = 0.3
-    x[1, :, 1] = s
-    x[1, :, 2] = 3.0 + gap
-    return x
-
-
 def linking_history(model, steps=300, speed=150.0):
     from wormenv.topology import linking_number
 

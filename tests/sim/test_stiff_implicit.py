@@ -11,6 +11,7 @@ import warnings
 import numpy as np
 import pytest
 
+from tests.sim.shapes import crossing_pair
 from tests.sim.test_elastic import random_worms
 from wormenv.broadphase import link_pairs, vertex_pairs
 from wormenv.errors import SimulationUnstable
@@ -425,17 +426,6 @@ def test_the_bound_is_set_by_bending_and_twist_only():
 # --- energy and stability ----------------------------------------------------------------------
 def passive():
     return preset("paper-slow", drive__force=0.0, drive__force_noise=0.0)
-
-
-def crossing_pair(gap):
-    s = np.linspace(-0.5 * P.length, 0.5 * P.length, P.n_vertices)
-    x = np.zeros((2, P.n_vertices, 3))
-    x[0, :, 0] = s
-    x[0, :, 2] = 3.0
-    x[1, :, 0] = 0.3
-    x[1, :, 1] = s
-    x[1, :, 2] = 3.0 + gap
-    return x
 
 
 @pytest.mark.parametrize("dt_factor", [1.0, 4.0])

@@ -253,18 +253,25 @@ def friction_apply(flat_a, flat_b, coef, scale, v, out):
 
 
 @njit(cache=True)
+def _tridiagonal_apply(diag0, off, p, w, out):
+    """out[w] = T p[w] for worm w: the symmetric tridiagonal (diagonal diag0, off-diagonal
+    off) that every worm shares, on each coordinate."""
+    n = p.shape[1]
+    for k in range(n):
+        for c in range(3):
+            s = diag0[k] * p[w, k, c]
+            if k > 0:
+                s += off[k - 1] * p[w, k - 1, c]
+            if k < n - 1:
+                s += off[k] * p[w, k + 1, c]
+            out[w, k, c] = s
+
+
+@njit(cache=True)
 def _apply_system(diag0, off, flat_a, flat_b, coef, scale, p, out):
     """out = (M + dt C / 2) p: the per-worm tridiagonal plus the friction Laplacian."""
-    n_worms, n = p.shape[0], p.shape[1]
-    for w in range(n_worms):
-        for k in range(n):
-            for c in range(3):
-                s = diag0[k] * p[w, k, c]
-                if k > 0:
-                    s += off[k - 1] * p[w, k - 1, c]
-                if k < n - 1:
-                    s += off[k] * p[w, k + 1, c]
-                out[w, k, c] = s
+    for w in range(p.shape[0]):
+        _tridiagonal_apply(diag0, off, p, w, out)
     friction_apply(flat_a, flat_b, coef, scale, p, out)
 
 
@@ -603,22 +610,14 @@ def _stiff_system_apply(diag0, off, springs, tangents, s2, flat, weights, normal
                         n_pairs, fa, fb, coef, fscale, friction_mode, p, out, worms):
     """out = A p on the worms listed, A = M + dt C / 2 + theta dt^2 K; friction_mode 1 adds
     the friction Laplacian, 2 only its diagonal (the lagged solver moves the rest to the rhs)."""
-    n = p.shape[1]
     for ii in range(worms.shape[0]):
-        w = worms[ii]
-        for k in range(n):
-            for c in range(3):
-                s = diag0[k] * p[w, k, c]
-                if k > 0:
-                    s += off[k - 1] * p[w, k - 1, c]
-                if k < n - 1:
-                    s += off[k] * p[w, k + 1, c]
-                out[w, k, c] = s
+        _tridiagonal_apply(diag0, off, p, worms[ii], out)
     _stretch_apply(springs, tangents, s2, p, out, worms)
     _pairs_apply(flat, weights, normal, stiffness, n_pairs, s2, p, out)
     if friction_mode == 1:
         friction_apply(fa, fb, coef, fscale, p, out)
     elif friction_mode == 2:
+        n = p.shape[1]
         for i in range(fa.shape[0]):
             g = fscale * coef[i]
             for flat_v in (fa[i], fb[i]):
