@@ -50,6 +50,9 @@ from pathlib import Path
 
 import numpy as np
 
+# one parser of "0..7" seed lists for the benchmarks (fig_s9 reaches it as s12.parse_seeds)
+from benchmarks.speed_accuracy import parse_seeds  # noqa: F401
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "out" / "fig_s12_ou"
 MEASURE_VERSION = 1
@@ -93,24 +96,6 @@ SUPPLEMENT = {
     "fast": {"v": 900.0, "R": 0.9, "tangling": "T_c^e > 2.3", "untangling": "T_c^e < 1.3"},
     "std_over_mean": "O(1) for both drives (Fig. S12C: 30 worms, gamma = 1, 3.2 < R < 3.3)",
 }
-
-
-def parse_seeds(items) -> list[int]:
-    """``0..7``, ``0 1 2`` or ``0,1,2`` to a sorted list of seeds."""
-    seeds = set()
-    for item in items:
-        for part in str(item).split(","):
-            part = part.strip()
-            if not part:
-                continue
-            if ".." in part:
-                lo, hi = part.split("..")
-                seeds.update(range(int(lo), int(hi) + 1))
-            else:
-                seeds.add(int(part))
-    if not seeds or min(seeds) < 0:
-        raise ValueError(f"seeds must be non-negative integers (e.g. 0..7), got {items!r}")
-    return sorted(seeds)
 
 
 def write_atomic(path: Path, text: str) -> None:
