@@ -67,6 +67,16 @@ def contact_force_magnitude(p, K, p0):
 
 
 @njit(cache=True)
+def link_midpoint_gap(x, wa, i, wb, j, box):
+    """m_i - m_j, link (wa, i)'s midpoint less link (wb, j)'s, through ``wrap`` (the nearest
+    image): the distance vector of the authors' midpoint contact and of friction."""
+    r0 = wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
+    r1 = wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
+    r2 = wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
+    return r0, r1, r2
+
+
+@njit(cache=True)
 def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box, end_rule):
     """The body of :func:`paper_link_contact`; ``box`` as in ``wormenv.periodic``."""
     two_h = 2.0 * h_eff
@@ -75,9 +85,7 @@ def _paper_link_contact(x, pairs, K, h_eff, p0, forces, box, end_rule):
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        r0 = wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
-        r1 = wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
-        r2 = wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
+        r0, r1, r2 = link_midpoint_gap(x, wa, i, wb, j, box)
         d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         p = 1.0 - d / two_h
         if p <= 0.0:
@@ -497,9 +505,7 @@ def paper_link_contact_stiffness(x, pairs, K, h_eff, p0, box, moved, end_rule, f
     last_worm = x.shape[0] - 1
     for q in range(pairs.shape[0]):
         wa, i, wb, j = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        r0 = wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
-        r1 = wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
-        r2 = wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
+        r0, r1, r2 = link_midpoint_gap(x, wa, i, wb, j, box)
         d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         if d <= _TINY:
             continue

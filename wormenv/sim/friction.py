@@ -34,6 +34,7 @@ from numba import njit
 from scipy import sparse
 
 from wormenv.periodic import open_box, wrap
+from wormenv.sim.contact import link_midpoint_gap
 
 # |x_a - x_b| is floored at this fraction of 2h so that c_ab stays bounded for vertices that
 # (unphysically) coincide; in contact they are ~2h apart.
@@ -42,9 +43,7 @@ _MIN_DISTANCE_FRACTION = 0.05
 
 @njit(cache=True)
 def _midpoint_gap2(x, wa, i, wb, j, box):
-    r0 = wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
-    r1 = wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
-    r2 = wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
+    r0, r1, r2 = link_midpoint_gap(x, wa, i, wb, j, box)
     return r0 * r0 + r1 * r1 + r2 * r2
 
 
@@ -139,9 +138,7 @@ def _twist_friction_torques(x, v, pairs, h, zeta_tw_j, torques, box):
         gap2 = _midpoint_gap2(x, wa, i, wb, j, box)
         if gap2 >= contact2:
             continue
-        r0 = wrap(0.5 * (x[wa, i, 0] + x[wa, i + 1, 0] - x[wb, j, 0] - x[wb, j + 1, 0]), box[0])
-        r1 = wrap(0.5 * (x[wa, i, 1] + x[wa, i + 1, 1] - x[wb, j, 1] - x[wb, j + 1, 1]), box[1])
-        r2 = wrap(0.5 * (x[wa, i, 2] + x[wa, i + 1, 2] - x[wb, j, 2] - x[wb, j + 1, 2]), box[2])
+        r0, r1, r2 = link_midpoint_gap(x, wa, i, wb, j, box)
         u0 = 0.5 * (v[wa, i, 0] + v[wa, i + 1, 0] - v[wb, j, 0] - v[wb, j + 1, 0])
         u1 = 0.5 * (v[wa, i, 1] + v[wa, i + 1, 1] - v[wb, j, 1] - v[wb, j + 1, 1])
         u2 = 0.5 * (v[wa, i, 2] + v[wa, i + 1, 2] - v[wb, j, 2] - v[wb, j + 1, 2])
