@@ -62,6 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.plotting import save_figure
 from wormenv.errors import SimulationUnstable
 from wormenv.params import preset
 from wormenv.sim import Simulator
@@ -429,11 +430,7 @@ def plot(results: list[dict], img: Path, sample: float,
         ax.set_ylabel("T_c")
         ax.set_title(f"{case} ({len(runs)} seeds)", fontsize=8, loc="left")
     axes[-1, 0].set_xlabel("alpha t (slow alpha below 200, fast alpha above)")
-    fig.tight_layout()
-    p = img / "fig4_untangling_tc.png"
-    fig.savefig(p, dpi=80)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, img / "fig4_untangling_tc.png", 80))
     # S14A-D: T_c, T_L, T_sW, T_W over time, seed means
     fig, axes = plt.subplots(2, 2, figsize=(8.0, 5.0), sharex=True)
     for key, ax in zip(("T_c", "T_L", "T_sW", "T_W"), axes.ravel()):
@@ -447,11 +444,7 @@ def plot(results: list[dict], img: Path, sample: float,
     axes[0, 0].legend(fontsize=6)
     for ax in axes[1]:
         ax.set_xlabel("alpha t")
-    fig.tight_layout()
-    p = img / "fig4_untangling_link_writhe.png"
-    fig.savefig(p, dpi=80)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, img / "fig4_untangling_link_writhe.png", 80))
     # S14E-F: the (T_W, T_L) paths, the slow phases and the fast ones apart
     fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.9), sharey=True)
     for ax, phase in zip(axes, ("slow", "fast")):
@@ -472,11 +465,7 @@ def plot(results: list[dict], img: Path, sample: float,
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6)
     axes[0].set_ylabel("T_L (absolute link per worm)")
-    fig.tight_layout()
-    p = img / "fig4_untangling_paths.png"
-    fig.savefig(p, dpi=80)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, img / "fig4_untangling_paths.png", 80))
     return paths
 
 

@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.plotting import save_figure
 # one parser of "0..7" seed lists for the benchmarks (fig_s9 reaches it as s12.parse_seeds)
 from benchmarks.speed_accuracy import parse_seeds  # noqa: F401
 
@@ -446,11 +447,7 @@ def plots(records, img_dir: Path, stem: str = "fig_s12") -> list[Path]:
         ax.set_xlabel("head speed / mean")
         ax.legend(fontsize=7)
     axes[0][0].set_ylabel("density")
-    fig.tight_layout()
-    p = img_dir / f"{stem}_speed_hist.png"
-    fig.savefig(p, dpi=90)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, img_dir / f"{stem}_speed_hist.png", 90))
     # (D-E) T_c(t), mean over seeds: q blue, Q(t) red; tangling solid, untangling dashed
     fig, axes = plt.subplots(1, 2, figsize=(7.0, 2.8), squeeze=False)
     for ax, speed, panel in zip(axes[0], ("slow", "fast"), ("D", "E")):
@@ -469,11 +466,7 @@ def plots(records, img_dir: Path, stem: str = "fig_s12") -> list[Path]:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6)
     axes[0][0].set_ylabel("T_c (r = 1.25 h, vertex)")
-    fig.tight_layout()
-    p = img_dir / f"{stem}_tc.png"
-    fig.savefig(p, dpi=90)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, img_dir / f"{stem}_tc.png", 90))
     return paths
 
 
