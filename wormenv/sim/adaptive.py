@@ -39,8 +39,7 @@ import math
 
 from numba import njit
 
-from wormenv.periodic import wrap
-from wormenv.sim.contact import _chord_ends, link_midpoint_gap, segment_pair_gap
+from wormenv.sim.contact import _chord_ends, link_midpoint_gap, segment_pair_gap, vertex_gap
 
 # A vertex moving further than this fraction of the worm radius in one step is a failed step:
 # at the paper's speeds a head moves about 0.08 h per step.
@@ -141,9 +140,7 @@ def deepest_contact(x, link_pairs, vertex_pairs, C):
         for q in range(vertex_pairs.shape[0]):
             wa, i, wb, j = (vertex_pairs[q, 0], vertex_pairs[q, 1], vertex_pairs[q, 2],
                             vertex_pairs[q, 3])
-            r0 = wrap(x[wa, i, 0] - x[wb, j, 0], box[0])
-            r1 = wrap(x[wa, i, 1] - x[wb, j, 1], box[1])
-            r2 = wrap(x[wa, i, 2] - x[wb, j, 2], box[2])
+            r0, r1, r2 = vertex_gap(x, wa, i, wb, j, box)
             d2 = r0 * r0 + r1 * r1 + r2 * r2
             if d2 >= lim:
                 continue

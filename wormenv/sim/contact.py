@@ -67,6 +67,14 @@ def contact_force_magnitude(p, K, p0):
 
 
 @njit(cache=True)
+def vertex_gap(x, wa, a, wb, b, box):
+    """x_a - x_b for vertex (wa, a) and the nearest image of vertex (wb, b), through ``wrap``:
+    the distance vector of vertex contact and of vertex friction."""
+    return (wrap(x[wa, a, 0] - x[wb, b, 0], box[0]), wrap(x[wa, a, 1] - x[wb, b, 1], box[1]),
+            wrap(x[wa, a, 2] - x[wb, b, 2], box[2]))
+
+
+@njit(cache=True)
 def link_midpoint_gap(x, wa, i, wb, j, box):
     """m_i - m_j, link (wa, i)'s midpoint less link (wb, j)'s, through ``wrap`` (the nearest
     image): the distance vector of the authors' midpoint contact and of friction."""
@@ -368,9 +376,7 @@ def _vertex_contact(x, pairs, K, h_eff, p0, forces, box, rest_length, dot_weight
     energy = 0.0
     for q in range(pairs.shape[0]):
         wa, a, wb, b = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        r0 = wrap(x[wa, a, 0] - x[wb, b, 0], box[0])
-        r1 = wrap(x[wa, a, 1] - x[wb, b, 1], box[1])
-        r2 = wrap(x[wa, a, 2] - x[wb, b, 2], box[2])
+        r0, r1, r2 = vertex_gap(x, wa, a, wb, b, box)
         d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         p = 1.0 - d / two_h
         if p <= 0.0:
@@ -590,9 +596,7 @@ def vertex_contact_stiffness(x, pairs, K, h_eff, p0, box, rest_length, dot_weigh
     fixed_weight = rest_length > 0.0
     for q in range(pairs.shape[0]):
         wa, a, wb, b = pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3]
-        r0 = wrap(x[wa, a, 0] - x[wb, b, 0], box[0])
-        r1 = wrap(x[wa, a, 1] - x[wb, b, 1], box[1])
-        r2 = wrap(x[wa, a, 2] - x[wb, b, 2], box[2])
+        r0, r1, r2 = vertex_gap(x, wa, a, wb, b, box)
         d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         if d <= _TINY:
             continue

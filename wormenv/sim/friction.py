@@ -33,8 +33,8 @@ import numpy as np
 from numba import njit
 from scipy import sparse
 
-from wormenv.periodic import open_box, wrap
-from wormenv.sim.contact import link_midpoint_gap
+from wormenv.periodic import open_box
+from wormenv.sim.contact import link_midpoint_gap, vertex_gap
 
 # |x_a - x_b| is floored at this fraction of 2h so that c_ab stays bounded for vertices that
 # (unphysically) coincide; in contact they are ~2h apart.
@@ -71,9 +71,7 @@ def _friction_pairs(x, pairs, h, l0, box):
             if shift == 1 and ka < n_edges and kb < n_edges \
                     and _midpoint_gap2(x, wa, ka, wb, kb, box) < contact2:
                 continue
-            r0 = wrap(x[wa, ka, 0] - x[wb, kb, 0], box[0])
-            r1 = wrap(x[wa, ka, 1] - x[wb, kb, 1], box[1])
-            r2 = wrap(x[wa, ka, 2] - x[wb, kb, 2], box[2])
+            r0, r1, r2 = vertex_gap(x, wa, ka, wb, kb, box)
             r2sum = max(r0 * r0 + r1 * r1 + r2 * r2, floor2)
             flat_a[count] = wa * n_vertices + ka
             flat_b[count] = wb * n_vertices + kb
