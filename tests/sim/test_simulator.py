@@ -489,6 +489,38 @@ def test_fidelity_can_coarsen_the_mesh():
     assert abs(edges.mean() / sim.rest_length - 1) < 0.03
 
 
+@pytest.mark.parametrize("n_edges", [82, 123])
+def test_a_finer_mesh_skips_self_contact_within_the_contact_range_only(n_edges):
+    """Links of one worm closer than 2 h_eff in arc length are not in contact (sec. 2.2.1). At
+    82 edges the midpoints of links i and i + 2 are 0.98 mm apart, inside the 1.25 mm range:
+    skipping only |i - j| <= 1 gave the straight 8-worm start 2.7e5 nJ of self-contact. The
+    exclusion grows with the mesh, and a hairpin's legs still repel."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)     # dt above the bound: in pieces
+        sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=0,
+                                    fidelity=Fidelity(n_edges=n_edges))
+    C, l0 = sim.consts, sim.rest_length
+    reach = 2.0 * C.h_link
+    assert C.link_exclude * l0 < reach <= (C.link_exclude + 1) * l0
+    assert C.vertex_exclude * l0 < 2.0 * C.h_vertex <= (C.vertex_exclude + 1) * l0
+    assert sim.energy()["link_contact"] == 0.0
+    # a hairpin of this mesh, legs 2.2 h apart (overlap p = 0.12): far links of one worm touch
+    n, r = n_edges + 1, C.radius
+    leg = (n - 3) // 2
+    pts = [(-(leg - k) * l0, -1.1 * r) for k in range(leg)]
+    pts += [(0.0, -1.1 * r), (1.1 * r, 0.0), (0.0, 1.1 * r)]
+    pts += [(-(k + 1) * l0, 1.1 * r) for k in range(n - len(pts))]
+    x = np.zeros((1, n, 3))
+    x[0, :, :2] = pts
+    x[0, :, 2] = 1.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        hairpin = Simulator(sim.params, x, scene="free", fidelity=Fidelity(n_edges=n_edges))
+    assert hairpin.energy()["link_contact"] > 0.0
+    f = hairpin.forces()
+    assert f[0, leg // 2, 1] < 0.0 < f[0, n - 1 - leg // 2, 1]      # the legs pushed apart
+
+
 def test_ou_head_force_option_in_the_simulator():
     """drive__ou_rate > 0 promotes q to the OU process of eq. 21 (head_state reports Q)."""
     sim = Simulator.from_preset("paper-slow", ic="8_worms", seed=4, drive__ou_rate=50.0,

@@ -146,7 +146,7 @@ def check_start(x: np.ndarray, scene, C: st.Consts, radius: float) -> None:
     if C.link_model == 0 and not C.vertex_on:
         return                       # without contact worms pass through each other freely
     limit = MIN_INITIAL_SEPARATION * radius
-    pairs = bp.link_pairs(x, limit, 0.0, 1, C.box)
+    pairs = bp.link_pairs(x, limit, 0.0, C.link_exclude, C.box)
     if pairs.shape[0]:
         mid = 0.5 * (x[:, 1:] + x[:, :-1])
         r = mid[pairs[:, 0], pairs[:, 1]] - mid[pairs[:, 2], pairs[:, 3]]
@@ -360,7 +360,8 @@ class Batch:
         if status[k] in (st.TOO_FAR, st.NOT_FINITE):
             x = positions_of(S, k)
             mid = 0.5 * (x[:, 1:] + x[:, :-1])
-            pairs = bp.link_pairs(x, 2.0 * self.consts.h_link, 0.0, 1, self.consts.box)
+            pairs = bp.link_pairs(x, 2.0 * self.consts.h_link, 0.0, self.consts.link_exclude,
+                                   self.consts.box)
             closest = ""
             if pairs.shape[0]:
                 d = np.linalg.norm(mid[pairs[:, 0], pairs[:, 1]] - mid[pairs[:, 2], pairs[:, 3]],

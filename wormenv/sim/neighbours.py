@@ -67,7 +67,7 @@ def rebuild(x, C):
     else:
         link = np.zeros((0, 4), dtype=np.int64)
     if C.vertex_on:
-        vertex = bp.vertex_pairs(x, 2.0 * C.h_vertex + C.skin, 0.0, 1, C.box)
+        vertex = bp.vertex_pairs(x, 2.0 * C.h_vertex + C.skin, 0.0, C.vertex_exclude, C.box)
     else:
         vertex = np.zeros((0, 4), dtype=np.int64)
     return link, vertex

@@ -29,6 +29,7 @@ from wormenv.sim.fidelity import FIDELITY_PRESETS
 from wormenv.sim.initial import (InitialCondition, as_worm_positions, reference_dir,
                                  straight_worms)
 from wormenv.sim.simulator import Simulator
+from wormenv.sim.state import self_contact_exclusion
 from wormenv.topology import pair_distances
 
 TANGLED_IC = "21_worms_tangled_IC"
@@ -202,7 +203,7 @@ def relax_overlaps(ic, worm_params: WormParams | None = None, *, min_gap: float 
     if target >= 2.0 * h_eff:
         raise ValueError(f"min_gap must be below the contact range 2 h_eff = {2 * h_eff:.4g} mm,"
                          f" got {target:.4g}")
-    exclude = max(1, int(math.ceil(2.0 * h_eff / l0 - 1e-9)))
+    exclude = self_contact_exclusion(2.0 * h_eff, l0, closest_point=True)
     k_lin = (4.0 * worm.stretching_stiffness / l0
              + 4.0 * worm.contact_stiffness * l0 ** 2 / (2.0 * h_eff))
     mu, cap = 1.0 / k_lin, worm.radius / 50.0

@@ -82,6 +82,7 @@ class Consts(NamedTuple):
     vertex_dot_weight: bool    # the authors' |c_a . c_b| vertex-contact weight
     skin: float                # Verlet skin, mm
     link_exclude: int          # links of one worm within this index distance are never paired
+    vertex_exclude: int        # likewise for vertices (vertex contact)
     wall_mode: int             # 0 none, 1 soft walls, 2 the authors' projection
     floor_on: bool
     dish_radius: float         # mm (0 without a dish)
@@ -228,6 +229,18 @@ def grow_pairs(state: State, link_capacity: int, vertex_capacity: int) -> State:
     return state._replace(link_pairs=lp, vertex_pairs=vp)
 
 
+def self_contact_exclusion(contact_range: float, l0: float, closest_point: bool) -> int:
+    """The index distance within which elements of one worm are never paired (at least 1).
+
+    Elements m apart along a straight worm of edges l0 are m l0 apart (link midpoints,
+    vertices), or (m - 1) l0 with ``closest_point`` (segments); every m that leaves them within
+    ``contact_range`` (2 h_eff) is skipped, so a straight worm at rest feels no self-contact.
+    """
+    if closest_point:
+        return max(1, int(math.ceil(contact_range / l0 - 1e-9)))
+    return max(1, int(math.ceil(contact_range / l0 - 1e-9)) - 1)
+
+
 def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_step_fraction: float,
                 wall_stiffness_factor: float, skin_fraction: float, pieces: int = 1,
                 stiff_contact: float = np.inf) -> Consts:
@@ -246,12 +259,13 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
     soft = (scene.walls if scene.walls is not None else f.walls) == "soft"
     wall_mode = 0 if scene.kind != "dish" else (1 if soft else 2)
     h_link = worm.link_contact_radius
-    # Links of one worm closer than 2 h_eff in arc length are not in contact (sec. 2.2.1).
-    # Midpoints of links i, i + 2 are 2 l0 apart, so the paper model skips |i - j| <= 1; the
-    # closest points of links i, i + m of a straight worm are (m - 1) l0 apart, so the segment
-    # model must skip |i - j| <= ceil(2 h_eff / l0) or a straight worm repels itself.
-    link_exclude = (max(1, int(math.ceil(2.0 * h_link / l0 - 1e-9)))
-                    if link_model == "segment" else 1)
+    # Links of one worm closer than 2 h_eff in arc length are not in contact (sec. 2.2.1),
+    # or a straight worm repels itself. The paper model measures link midpoints, m l0 apart
+    # for links i, i + m of a straight worm: it skips every m with m l0 < 2 h_eff (m = 1 up to
+    # 63 edges, m <= 2 at 82). The closest points of links i, i + m are (m - 1) l0 apart, so
+    # the segment model skips |i - j| <= ceil(2 h_eff / l0). Vertices i, i + m are m l0 apart.
+    link_exclude = self_contact_exclusion(2.0 * h_link, l0, link_model == "segment")
+    vertex_exclude = self_contact_exclusion(2.0 * worm.vertex_contact_radius, l0, False)
     nf, nt, _ = random_numbers_per_step(n_worms, n_vertices, f.noise, f.twist)
     piece = dt / pieces
     fine = piece / f.substeps
@@ -281,6 +295,7 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
         end_rule=END_RULES[f.end_force] if link_model == "paper" else END_SPLIT,
         vertex_on=bool(vc), vertex_dot_weight=bool(f.vertex_weight == "dot"),
         skin=float(skin_fraction * worm.radius), link_exclude=link_exclude,
+        vertex_exclude=vertex_exclude,
         wall_mode=wall_mode, floor_on=bool(scene.has_floor),
         dish_radius=float(scene.dish_radius) if scene.dish_radius is not None else 0.0,
         wall_stiffness=float(k_wall), box=box, noise_amp=np.ascontiguousarray(noise_amp),
