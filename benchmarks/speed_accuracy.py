@@ -127,8 +127,8 @@ _IMPLICIT = {"stiff_terms": "linear-implicit", "walls": "soft", "solver_tol": 1e
 ROWS = [
     Row("reference", "reference", {"dt_factor": 0.5}, priority=0, verdict_priority=3,
         note="paper at dt / 2: the reference"),
-    Row("dt/4, 62 edges", "reference", {"dt_factor": 0.25, "n_edges": 62}, priority=0,
-        note="the convergence check (62 edges: the finest mesh without self-contact, below)"),
+    Row("dt/4, 82 edges", "reference", {"dt_factor": 0.25, "n_edges": 82}, priority=0,
+        note="the convergence check: dt / 4 and twice the edges"),
     Row("paper", "numerical", {}, priority=0, verdict_priority=0),
     Row("dt x0.25", "numerical", {"dt_factor": 0.25}, priority=1),
     Row("dt x1.1", "numerical", {"dt_factor": 1.1}, priority=1, note="largest dt below the bound"),
@@ -137,9 +137,8 @@ ROWS = [
     Row("20 edges, dt/2", "numerical", {"n_edges": 20, "dt_factor": 0.5}, priority=1),
     Row("62 edges, dt/2", "numerical", {"n_edges": 62, "dt_factor": 0.5}, priority=1),
     Row("20 edges, dt x0.85", "numerical", {"n_edges": 20, "dt_factor": 0.85}, priority=1),
-    Row("82 edges, dt/2", "numerical", {"n_edges": 82, "dt_factor": 0.5}, priority=4,
-        note="links i, i + 2 of one worm touch: the paper model skips only |i - j| <= 1, "
-             "which keeps self-contact out only while 2 l0 > 2 h_eff (n_edges < 64)"),
+    Row("82 edges, dt/2", "numerical", {"n_edges": 82, "dt_factor": 0.5}, priority=1,
+        note="self-contact skipped within 2 h_eff of arc length (|i - j| <= 2 here)"),
     Row("lagged", "numerical", {"integrator": "implicit-lagged"}, priority=1),
     Row("uniform noise", "numerical", {"noise_distribution": "uniform"}, priority=1),
     Row("sweeps 1", "numerical", {"integrator": "implicit-sweeps", "sweeps": 1}, priority=3),
@@ -179,8 +178,8 @@ ROWS = [
 ]
 ROW_BY_NAME = {r.name: r for r in ROWS}
 REFERENCE, PAPER = "reference", "paper"
-CONVERGENCE = ("reference", "dt/4, 62 edges", "dt x0.25", "62 edges, dt/2")
-FINEST = "dt/4, 62 edges"
+CONVERGENCE = ("reference", "dt/4, 82 edges", "dt x0.25", "82 edges, dt/2")
+FINEST = "dt/4, 82 edges"
 LAST = 4                       # rows of this priority run after the verdicts
 
 CSV_COLUMNS = (
