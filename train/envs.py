@@ -65,6 +65,13 @@ class SharedPolicyVecEnv(SB3VecEnvWrapper):
         super().__init__(venv)
         self._seed = None
 
+    def get_attr(self, attr_name, indices=None):
+        # SuperSuit's gymnasium ConcatVecEnv has no get_attr, so SB3's wrappers (VecMonitor,
+        # VecNormalize) could not read render_mode and warned; it is one for all sub-envs
+        if attr_name == "render_mode":
+            return [self.render_mode] * len(self._get_indices(indices))
+        return super().get_attr(attr_name, indices)
+
     def seed(self, seed=None):
         # applied at the next reset, as SB3's own VecEnv.seed does
         self._seed = None if seed is None else int(seed)

@@ -74,3 +74,19 @@ def test_ppo_bootstraps_at_the_time_limit(tmp_path):
     assert truncated[-1].all() and not truncated[:-1].any()
     assert np.allclose(buffer[:-1], raw[:-1])
     assert not np.allclose(buffer[-1], raw[-1])           # value of the cut-off state added
+
+
+def test_sb3_wrappers_read_render_mode_without_a_warning():
+    """VecMonitor and VecNormalize ask every sub-env for render_mode; SuperSuit's ConcatVecEnv
+    cannot answer (no get_attr), which SB3 reported as a UserWarning on every training run."""
+    import warnings
+
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    venv = make_shared_policy_vec_env("worm_tangle_v0", SMALL, 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        wrapped = VecNormalize(VecMonitor(venv))
+    assert wrapped.render_mode is None
+    assert venv.get_attr("render_mode") == [None, None]
+    wrapped.close()
