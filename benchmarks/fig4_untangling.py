@@ -64,6 +64,7 @@ import numpy as np
 
 from benchmarks.plotting import save_figure
 from wormenv.errors import SimulationUnstable
+from wormenv.io import jsonable
 from wormenv.params import preset
 from wormenv.sim import Simulator
 from wormenv.sim.scenes import named_initial_condition
@@ -391,8 +392,9 @@ def write_outputs(results: list[dict], out: Path, sample: float, img: Path | Non
                              fmt(float(ok.std(ddof=1))) if len(ok) > 1 else "nan"]
                 w.writerow(line)
     summary = [summarize(r, sample) for r in results]
-    _write_json(out / "fig4_untangling_summary.json", {"summary": summary, "paper": {
-        k: v for k, v in PAPER.items() if k != "lambda_fast"}, "written": _now()})
+    # standard JSON (a time never reached, NaN in memory, is null) for readers other than ours
+    _write_json(out / "fig4_untangling_summary.json", jsonable({"summary": summary, "paper": {
+        k: v for k, v in PAPER.items() if k != "lambda_fast"}, "written": _now()}, strict=True))
     if img is not None:
         plot(results, img, sample, switch)
     return summary

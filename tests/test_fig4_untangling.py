@@ -36,7 +36,11 @@ def test_series_have_the_documented_columns_for_every_case(quick):
     for name in ("fig4_untangling_tc.png", "fig4_untangling_link_writhe.png",
                  "fig4_untangling_paths.png"):
         assert 0 < (out / name).stat().st_size < 300_000
-    summary = json.loads((out / "fig4_untangling_summary.json").read_text())["summary"]
+    def refuse(name):
+        raise ValueError(f"not standard JSON: {name}")
+
+    text = (out / "fig4_untangling_summary.json").read_text()
+    summary = json.loads(text, parse_constant=refuse)["summary"]   # no NaN / Infinity in it
     assert {s["case"] for s in summary} == set(fig4.CASES)
 
 
