@@ -24,15 +24,17 @@ from wormenv.topology.stats import EQUILIBRIUM_MIN_WINDOW, EQUILIBRIUM_START
 
 def t_c_equilibrium(fidelity: str, gamma: float, seed: int,
                     alpha_t: float = EQUILIBRIUM_START + EQUILIBRIUM_MIN_WINDOW,
-                    ic: str = "30_worms", scene="dish", **param_changes):
+                    ic: str = "30_worms", scene="dish", preset: str = "paper-slow",
+                    **param_changes):
     """(T_c^e over alpha t > 200, T_f at alpha t = 200, mean head speed, wall seconds).
 
     ``fidelity`` a preset name or a `Fidelity`; ``scene`` a kind or a `Scene`; ``ic`` anything
-    `Simulator.from_preset` takes; ``param_changes`` go to the preset (``drive__force=52``)."""
+    `Simulator.from_preset` takes; ``preset`` the parameter set (``paper-s10``: Fig. S10's
+    squares); ``param_changes`` go to the preset (``drive__force=52``)."""
     if alpha_t < EQUILIBRIUM_START + EQUILIBRIUM_MIN_WINDOW:     # fail before the long run
         raise ValueError(f"alpha_t must be >= {EQUILIBRIUM_START + EQUILIBRIUM_MIN_WINDOW:g} "
                          f"for T_c^e (eq. 18), got {alpha_t:g}")
-    sim = Simulator.from_preset("paper-slow", ic=ic, gamma=gamma, seed=seed, fidelity=fidelity,
+    sim = Simulator.from_preset(preset, ic=ic, gamma=gamma, seed=seed, fidelity=fidelity,
                                 scene=scene, **param_changes)
     alpha = sim.params.drive.alpha
     t0 = time.perf_counter()
