@@ -38,6 +38,16 @@ from wormenv.sim.friction import friction_pairs
 def measure(n_worms: int, fidelity: str, settle: float, steps: int, repeats: int) -> dict:
     sim = Simulator.from_preset("paper-slow", ic=f"{n_worms}_worms", fidelity=fidelity, seed=0)
     sim.run(settle)
+    S = sim.state
+    # the whole step first; the phases are then timed on the state it ends in (they only
+    # read it), with that step's pair lists
+    steps_before = sim.steps
+    rebuilds = _count_rebuilds(sim, steps)
+    whole = sim.steps - steps_before
+    start_cpu = time.process_time()
+    sim.step(steps)
+    t_whole = (time.process_time() - start_cpu) / steps * 1e6
+
     S, C, W = sim.state, sim.consts, sim.batch.work
     k, p = 0, int(S.parity[0])
     x, v, a = S.x[k, p], S.v[k, p], S.a[k, p]
@@ -51,14 +61,6 @@ def measure(n_worms: int, fidelity: str, settle: float, steps: int, repeats: int
 
     def timed(name, fn, calls=batch):
         t[name] = best_time(fn, repeats, calls) * 1e6
-
-    # the whole step first, on the state measured below (the phases only read it)
-    steps_before = sim.steps
-    rebuilds = _count_rebuilds(sim, steps)
-    whole = sim.steps - steps_before
-    start_cpu = time.process_time()
-    sim.step(steps)
-    t_whole = (time.process_time() - start_cpu) / steps * 1e6
 
     timed("positions", lambda: it.advance_positions(x, v, a, C.dt, xb))
     timed("rebuild test", lambda: nb.needs_rebuild(x, S.x_ref[k], C))
