@@ -262,7 +262,7 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
     # Links of one worm closer than 2 h_eff in arc length are not in contact (sec. 2.2.1),
     # or a straight worm repels itself. The paper model measures link midpoints, m l0 apart
     # for links i, i + m of a straight worm: it skips every m with m l0 < 2 h_eff (m = 1 up to
-    # 63 edges, m <= 2 at 82). The closest points of links i, i + m are (m - 1) l0 apart, so
+    # 64 edges, m <= 2 at 82). The closest points of links i, i + m are (m - 1) l0 apart, so
     # the segment model skips |i - j| <= ceil(2 h_eff / l0). Vertices i, i + m are m l0 apart.
     link_exclude = self_contact_exclusion(2.0 * h_link, l0, link_model == "segment")
     vertex_exclude = self_contact_exclusion(2.0 * worm.vertex_contact_radius, l0, False)
