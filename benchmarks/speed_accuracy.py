@@ -173,6 +173,9 @@ ROWS = [
         priority=2),
     Row("vertex contact, dt/2", "model", {"vertex_contact": True, "dt_factor": 0.5}, priority=2),
     Row(f"{_OTHER_WALLS} walls", "model", {"walls": _OTHER_WALLS}, priority=2),
+    # the projection with the outward velocity taken away (boundaries.stop_at_walls)
+    Row("inelastic projection walls", "model", {"walls": "projection-inelastic"}, priority=2,
+        verdict_priority=4),
     Row("no friction", "model", {"friction": False}, priority=2),
     Row("curvature bending", "model", {"bending": "curvature"}, priority=2),
 ]

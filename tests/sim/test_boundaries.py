@@ -68,7 +68,59 @@ def _worms_heading_out(radius=46.0):
     return np.array(worms), radius
 
 
-@pytest.mark.parametrize("walls", ["soft", "projection"])
+def test_stop_at_walls_takes_only_the_outward_parts():
+    # on the wall (r = 3) moving out, on the wall moving in, below the floor sinking, inside
+    x = np.array([[[3.0, 0.0, 1.0], [0.0, 3.0, 1.0], [1.0, 0.0, 0.3], [1.0, 1.0, 1.0]]])
+    v = np.array([[[5.0, 2.0, 1.0], [0.0, -4.0, 0.0], [1.0, 0.0, -7.0], [9.0, 9.0, -9.0]]])
+    a = -v
+    v0, a0 = v.copy(), a.copy()
+    bd.stop_at_walls(x, v, a, 0.5, 3.0, True)
+    np.testing.assert_array_equal(v[0, 0], [0.0, 2.0, 1.0])     # radial 5 taken, tangent kept
+    np.testing.assert_array_equal(a[0, 0], a0[0, 0])            # pointing in: kept
+    np.testing.assert_array_equal(v[0, 1], v0[0, 1])
+    np.testing.assert_array_equal(a[0, 1], [0.0, 0.0, 0.0])     # a_r = +4 out of the dish
+    np.testing.assert_array_equal(v[0, 2], [1.0, 0.0, 0.0])     # no sinking below the floor
+    np.testing.assert_array_equal(a[0, 2], a0[0, 2])            # a_z = +7 (up): kept
+    np.testing.assert_array_equal(v[0, 3], v0[0, 3])            # inside: untouched
+    np.testing.assert_array_equal(a[0, 3], a0[0, 3])
+
+
+def _pressed_on_the_wall(walls, steps=600):
+    """Four worms driven straight at the wall; the largest outward radial velocity of a vertex
+    that the wall holds (r >= R) over the last 300 steps, and the largest r."""
+    x0, radius = _worms_heading_out(radius=44.0)
+    params = preset("paper-slow", drive__gamma=1e3, drive__rotational_noise=0.0)
+    sim = Simulator(params, x0, scene=Scene("dish", dish_radius=radius, walls=walls),
+                    fidelity="paper", seed=1)
+    for k in range(4):
+        sim.set_head_command(k, 0.0, params.drive.force)
+    sim.step(steps - 300)
+    worst_vr, worst_r = -np.inf, 0.0
+    for _ in range(30):
+        sim.step(10)
+        x, v = sim.positions, sim.velocities
+        r = np.hypot(x[..., 0], x[..., 1])
+        vr = (x[..., 0] * v[..., 0] + x[..., 1] * v[..., 1]) / r
+        held = r >= radius * (1 - 1e-9)
+        if held.any():
+            worst_vr = max(worst_vr, float(vr[held].max()))
+        worst_r = max(worst_r, float(r.max()))
+    return worst_vr, worst_r, radius, sim
+
+
+def test_inelastic_projection_leaves_no_velocity_into_the_wall():
+    # the authors' projection moves the heads back but keeps their velocity: a head held on
+    # the wall "moves" outwards at a speed of the order of the free swimming speed or more
+    vr, r, radius, _ = _pressed_on_the_wall("projection")
+    assert r == pytest.approx(radius)
+    assert vr > 50.0
+    vr, r, radius, sim = _pressed_on_the_wall("projection-inelastic")
+    assert r == pytest.approx(radius)                # the heads are held on the wall
+    assert vr <= 0.0
+    assert "wall:projection-inelastic" in sim.active_terms
+
+
+@pytest.mark.parametrize("walls", ["soft", "projection", "projection-inelastic"])
 def test_dish_keeps_worms_inside(walls):
     x0, radius = _worms_heading_out(radius=44.0)
     params = preset("paper-slow", drive__gamma=1e3, drive__rotational_noise=0.0)
@@ -87,7 +139,7 @@ def test_dish_keeps_worms_inside(walls):
     # the head pushes with q; a soft wall of stiffness EA / l0 gives way by q l0 / EA << h
     assert worst_r < radius + 0.2 * h
     assert worst_z > 0.5 * h
-    assert ("wall" if walls == "soft" else "wall:projection") in sim.active_terms
+    assert ("wall" if walls == "soft" else f"wall:{walls}") in sim.active_terms
 
 
 def test_free_scene_has_no_boundary_terms():

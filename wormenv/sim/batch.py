@@ -682,7 +682,7 @@ class Batch:
             terms.append("noise")
         terms.append("head_drive")
         if self.scene.kind == "dish":
-            kind = "" if C.wall_mode == 1 else ":projection"
+            kind = {1: "", 2: ":projection", 3: ":projection-inelastic"}[C.wall_mode]
             if self.scene.has_floor:
                 terms.append("floor" + kind)
             terms.append("wall" + kind)

@@ -8,8 +8,9 @@ any controlled way and depends on dt. Here the default walls are soft: a harmoni
 energy (k / 2) d^2 on the penetration depth d of a vertex centre, an exact gradient that enters
 the energy balance. The wall radius is the authors' one (vertex centres stay within R_dish) and
 the floor is at z = h (the worm's surface rests on z = 0). The projection is
-``walls="projection"``; a scene without its own choice takes the fidelity's
-(``Fidelity.walls``).
+``walls="projection"``; ``walls="projection-inelastic"`` adds `stop_at_walls`, which takes away
+the velocity that the projection leaves pointing out of the dish. A scene without its own
+choice takes the fidelity's (``Fidelity.walls``).
 
 The default stiffness k is twice the stretching spring EA / l0 of one link: a head pushing with
 q sinks q l0 / (2 EA) (0.02 mm at paper-slow), a pile of worms pressing on the wall a few times
@@ -30,7 +31,7 @@ from numba import njit
 from wormenv._validate import check_positive
 
 SCENE_KINDS = ("dish", "free", "periodic")
-WALL_MODELS = ("soft", "projection")
+WALL_MODELS = ("soft", "projection", "projection-inelastic")
 
 
 @dataclass(frozen=True)
@@ -205,6 +206,35 @@ def project_wall(x, radius):
                 s = radius / math.sqrt(r2)
                 x[w, k, 0] *= s
                 x[w, k, 1] *= s
+
+
+@njit(cache=True)
+def stop_at_walls(x, v, a, height, radius, floor_on):
+    """After the projection, take away the velocity and acceleration that point out of the dish
+    at every vertex the walls hold (below the floor, or on the cylinder): an inelastic contact.
+
+    The projection alone moves points but keeps their velocity, so a head that the drive
+    presses into the wall-floor corner keeps a velocity of ~1 m/s there while it stays put
+    (``walls="projection-inelastic"``; `Fidelity.walls`).
+    """
+    r2max = radius * radius * (1.0 - 1e-12)
+    for w in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            if floor_on and x[w, k, 2] < height:
+                v[w, k, 2] = max(v[w, k, 2], 0.0)
+                a[w, k, 2] = max(a[w, k, 2], 0.0)
+            r2 = x[w, k, 0] * x[w, k, 0] + x[w, k, 1] * x[w, k, 1]
+            if r2 >= r2max:
+                r = math.sqrt(r2)
+                ex, ey = x[w, k, 0] / r, x[w, k, 1] / r
+                vn = v[w, k, 0] * ex + v[w, k, 1] * ey
+                if vn > 0.0:
+                    v[w, k, 0] -= vn * ex
+                    v[w, k, 1] -= vn * ey
+                an = a[w, k, 0] * ex + a[w, k, 1] * ey
+                if an > 0.0:
+                    a[w, k, 0] -= an * ex
+                    a[w, k, 1] -= an * ey
 
 
 def check_inside(positions: np.ndarray, scene: Scene, radius: float, name: str = "ic") -> None:

@@ -27,6 +27,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, replace
 
 from wormenv._validate import check_int, check_range
+from wormenv.sim.boundaries import WALL_MODELS
 
 CONTACT_MODELS = ("paper", "segment", "none")
 BENDING_MODELS = ("curvature", "turning-angle")
@@ -37,7 +38,7 @@ VERTEX_WEIGHTS = ("product", "dot")
 DRIVE_STARTS = ("head-tangent", "random-heading")
 REST_LENGTHS = ("uniform", "initial")
 TWIST_LENGTHS = ("rest", "voronoi")
-WALLS = ("soft", "projection")
+WALLS = WALL_MODELS
 STIFF_TERMS = ("explicit", "linear-implicit")
 
 
@@ -108,8 +109,12 @@ class Fidelity:
     (|e_{i-1}| + |e_i|) / 2 as in the authors' code (`twist.twist_forces`).
 
     ``walls`` (a dish whose `Scene` leaves ``walls`` None): ``soft``, a penalty energy on the
-    floor and the wall that enters the energy balance, or ``projection``, the authors' moving
-    of points back each step (`wormenv.sim.boundaries`).
+    floor and the wall that enters the energy balance, ``projection``, the authors' moving
+    of points back each step (`wormenv.sim.boundaries`), or ``projection-inelastic``, that
+    projection with the velocity and acceleration out of the dish taken away at every vertex
+    the walls hold. The authors' projection keeps them: a head pressed into the wall-floor
+    corner keeps ~1 m/s there while it stays put, the source of the dense-dish blow-ups
+    (docs/reproduce/fig_s10_s11.md).
 
     ``friction_range``: the link-midpoint distance out to which inter-worm friction (eq. 7a/7b)
     acts, in units of the link contact distance 2 h_eff (2.5 h = 1.25 mm at h = 0.5 mm). 1 is the

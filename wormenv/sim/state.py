@@ -42,6 +42,7 @@ from typing import NamedTuple
 import numpy as np
 
 from wormenv.sim import integrator as it
+from wormenv.sim.boundaries import WALL_MODELS
 from wormenv.sim.contact import END_RULES, END_SPLIT
 from wormenv.sim.drive import drive_constants
 
@@ -53,6 +54,8 @@ ENERGY_TERMS = ("stretching", "bending", "link_contact", "vertex_contact", "floo
                 "twist")
 LINK_MODELS = {"none": 0, "paper": 1, "segment": 2}
 INTEGRATORS = {"implicit-cg": 0, "implicit-sweeps": 1, "implicit-lagged": 2}
+# Consts.wall_mode of each wall model (0 is a scene without walls)
+WALL_MODES = {name: i + 1 for i, name in enumerate(WALL_MODELS)}
 # Fields of the record that are not double-buffered (a second axis of size 2 is data there).
 SINGLE_FIELDS = ("parity", "head_theta", "head_sign", "head_force", "controlled", "command_turn",
                  "command_force", "command_vertical", "normals", "uniforms", "cursor",
@@ -83,7 +86,7 @@ class Consts(NamedTuple):
     skin: float                # Verlet skin, mm
     link_exclude: int          # links of one worm within this index distance are never paired
     vertex_exclude: int        # likewise for vertices (vertex contact)
-    wall_mode: int             # 0 none, 1 soft walls, 2 the authors' projection
+    wall_mode: int             # 0 none, 1 soft walls, 2 the authors' projection, 3 it inelastic
     floor_on: bool
     dish_radius: float         # mm (0 without a dish)
     wall_stiffness: float      # uN/mm
@@ -256,8 +259,8 @@ def make_consts(params, fidelity, scene, n_worms: int, n_vertices: int, *, max_s
     friction_on = bool(f.friction and worm.friction > 0 and link_model != "none")
     k_wall = (scene.wall_stiffness if scene.wall_stiffness is not None
               else wall_stiffness_factor * worm.stretching_stiffness / l0)
-    soft = (scene.walls if scene.walls is not None else f.walls) == "soft"
-    wall_mode = 0 if scene.kind != "dish" else (1 if soft else 2)
+    walls = scene.walls if scene.walls is not None else f.walls
+    wall_mode = 0 if scene.kind != "dish" else WALL_MODES[walls]
     h_link = worm.link_contact_radius
     # Links of one worm closer than 2 h_eff in arc length are not in contact (sec. 2.2.1),
     # or a straight worm repels itself. The paper model measures link midpoints, m l0 apart

@@ -58,7 +58,7 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
     new_link, new_vertex = link_pairs, vertex_pairs
     # 1. positions
     step_move = it.advance_positions(x, v, a, dt, xb)
-    if C.wall_mode == 2:
+    if C.wall_mode >= 2:
         if C.floor_on:
             bd.project_floor(xb, C.radius, 0.1)
         bd.project_wall(xb, C.dish_radius)
@@ -118,6 +118,8 @@ def attempt(C, dt, c_prime, inv_denom, diag, off, friction_scale, stiff_limit,
                                   fa, fb, coef, rhs, cg, pdiag, pscratch, vb)
     if not it.finish_step(vb, v, a, dt, ab):
         return NOT_FINITE, new_link, new_vertex, rebuilt, iters
+    if C.wall_mode == 3:
+        bd.stop_at_walls(xb, vb, ab, C.radius, C.dish_radius, C.floor_on)
     if C.twist_on:
         it.twist_velocity_solve(xb, omega, alpha_w, torques, C.twist_consts[0],
                                 C.twist_consts[1], C.twist_consts[2], dt, omega_b,
