@@ -37,14 +37,15 @@ from wormenv.sim.initial import REFERENCE_JITTER, straight_worms
 from wormenv.topology import tangle_spacing
 
 
-def worms_in_dish(dish_radius: float, n_worms: int = 30):
-    """An initial condition ``ic(worm_params, rng)``: ``n_worms`` straight worms in one column
-    2.5 mm apart (``30_worms_tight``'s spacing), centred in a dish of ``dish_radius`` mm; 30
-    worms of 40 mm need a radius of at least 42.5 mm (straight_worms raises below that)."""
+def worms_in_dish(dish_radius: float, n_worms: int = 30, columns: int = 1):
+    """An initial condition ``ic(worm_params, rng)``: ``n_worms`` straight worms in ``columns``
+    columns, 2.5 mm apart in each (``30_worms_tight``'s spacing), centred in a dish of
+    ``dish_radius`` mm; 30 worms of 40 mm in one column need a radius of at least 42.5 mm
+    (straight_worms raises below that)."""
     spacing = 1.5 * SIM_LENGTH_MM
 
     def ic(worm_params, rng):
-        return straight_worms(n_worms, spacing, dish_radius, worm_params, 1,
+        return straight_worms(n_worms, spacing, dish_radius, worm_params, columns,
                               centre=(0.0, 0.5 * spacing), rng=rng,
                               jitter=0.0 if rng is None else REFERENCE_JITTER,
                               name=f"{n_worms}_worms_dish_{dish_radius:g}mm")
@@ -54,7 +55,8 @@ def worms_in_dish(dish_radius: float, n_worms: int = 30):
 def measure(force: float, seed: int, *, ic: str = "30_worms", gamma: float = 1.0,
             fidelity: str = "paper", alpha_t: float = 100.0, frame_ms: float = 10.0,
             preset: str = "paper-slow") -> dict:
-    """v, l and R of one run with head force ``force`` (uN)."""
+    """v, l and R of one run with head force ``force`` (uN); ``fidelity`` a name or a
+    `Fidelity`."""
     sim = Simulator.from_preset(preset, ic=ic, gamma=gamma, seed=seed, fidelity=fidelity,
                                 drive__force=force)
     alpha = sim.params.drive.alpha
