@@ -715,11 +715,12 @@ def pareto_plot(table, path: Path, title: str) -> None:
     fig, ax = plt.subplots(figsize=(7.5, 5), dpi=110)
     style = {"reference": ("k", "*"), "numerical": ("C0", "o"), "candidate": ("C2", "s"),
              "model": ("C3", "^")}
-    floors = []
+    floors, plotted = [], 0
     for r in table:
         x, y = r["cpu_per_sim_s"], r["dtc_mean_abs"]
         if not (np.isfinite(x) and np.isfinite(y)):
             continue
+        plotted += 1
         c, m = style.get(r["group"], ("0.5", "x"))
         ax.scatter(x, y, color=c, marker=m, s=40, zorder=3)
         if np.isfinite(r["dtc_floor"]):     # the sampling floor of the row's error
@@ -734,7 +735,8 @@ def pareto_plot(table, path: Path, title: str) -> None:
     if floors:
         ax.axhline(float(np.median(floors)), color="0.6", ls=":", lw=0.8,
                    label="sampling floor (median)")
-    ax.set_xscale("log")
+    if plotted:                      # an empty cache gives an empty plot, not a log-scale error
+        ax.set_xscale("log")
     ax.set_xlabel("CPU seconds per simulated second (8 worms)")
     ax.set_ylabel("mean |T_c(t) - T_c,ref(t)| (seed means; bars: sampling floor)")
     ax.set_title(title, fontsize=9)

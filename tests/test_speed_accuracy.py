@@ -62,6 +62,14 @@ def test_second_run_reuses_the_cache(run):
     assert after == before
 
 
+def test_report_of_an_empty_cache_writes_empty_outputs(tmp_path):
+    # nothing run yet: the table has its header and no rows, the plot no points (it raised
+    # a log-scale error before)
+    assert sa.main(["--out", str(tmp_path), "--report-only"]) == 0
+    assert "0 results" in (tmp_path / "speed_accuracy.md").read_text()
+    assert (tmp_path / "speed_accuracy_pareto.png").read_bytes()[:4] == b"\x89PNG"
+
+
 def test_bad_selection_names_the_choices(capsys):
     assert cli_main(["bench", "fidelity", "--rows", "bogus", "--report-only"]) == 2
     assert "rows must be" in capsys.readouterr().err
