@@ -88,7 +88,7 @@ def report(out: Path) -> str:
     for r in (r for r in recs if r["kind"] == "verdict"):
         groups[(r["n_worms"], r["dish_radius_mm"], r["q_uN"], r["walls"], r["gamma"])].append(r)
     lines += ["", "| worms | dish mm | q uN | walls | gamma | seeds | T_c^e per seed (U: unstable) "
-              "| tangled (T_c^e > 2) | T_f(200) per seed | v mm/s |",
+              "| tangled (T_c^e > 2) | T_f(200) per seed | v mm/s (frames 2 / alpha apart: reads low) |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     for key in sorted(groups):
         runs = sorted(groups[key], key=lambda r: r["seed"])
